@@ -1,0 +1,100 @@
+"""Build argparse options from frozen config dataclasses and their field docstrings.
+
+Each field becomes ``--kebab-case-name`` with its attribute docstring as help, so a
+config's documentation and its ``--help`` can never drift apart. Nested dataclass
+fields (EnvConfig.world, ...) are flattened: ``--grid-size``, not ``--world.grid-size``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import functools
+import inspect
+import textwrap
+import types
+import typing
+from typing import Any
+
+
+@functools.cache
+def field_docs(cls: type) -> dict[str, str]:
+    """Attribute docstrings of a dataclass: the string literal right after each field."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    docs: dict[str, str] = {}
+    for node, nxt in zip(body, body[1:]):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+                and isinstance(nxt.value.value, str)):
+            docs[node.target.id] = " ".join(nxt.value.value.split())
+    return docs
+
+
+def _leaves(cls: type) -> list[tuple[tuple[str, ...], dataclasses.Field, Any]]:
+    """(path, field, type) of every non-dataclass field, depth first."""
+    hints = typing.get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            out += [((f.name, *p), g, t) for p, g, t in _leaves(hints[f.name])]
+        else:
+            out.append(((f.name,), f, hints[f.name]))
+    return out
+
+
+def _parser_kwargs(tp: Any, default: Any) -> dict[str, Any]:
+    """argparse keyword arguments for one field type."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is bool:
+        return {"action": argparse.BooleanOptionalAction}
+    if origin is typing.Literal:
+        return {"choices": list(args), "type": type(args[0])}
+    if origin in (types.UnionType, typing.Union):  # "int | None": "none" means None
+        inner = next(a for a in args if a is not type(None))
+        return {"type": lambda s: None if s.lower() == "none" else inner(s)}
+    if origin is tuple:
+        return {"type": args[0], "nargs": "+"}
+    return {"type": tp}
+
+
+def _default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    return f.default_factory()  # type: ignore[misc]
+
+
+def add_config_args(parser: argparse.ArgumentParser, cls: type, title: str,
+                    skip: tuple[str, ...] = ()) -> None:
+    """Add one option per leaf field of ``cls`` to an argument group named ``title``."""
+    group = parser.add_argument_group(title, (cls.__doc__ or "").strip().splitlines()[0])
+    for path, f, tp in _leaves(cls):
+        if f.name in skip:
+            continue
+        owner = _owner(cls, path)
+        default = _default(f)
+        help_text = field_docs(owner).get(f.name, "")
+        shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
+        group.add_argument("--" + f.name.replace("_", "-"), dest=f.name, default=default,
+                           help=f"{help_text} (default: {shown})", **_parser_kwargs(tp, default))
+
+
+def _owner(cls: type, path: tuple[str, ...]) -> type:
+    """The dataclass that declares the last field of ``path``."""
+    for name in path[:-1]:
+        cls = typing.get_type_hints(cls)[name]
+    return cls
+
+
+def build_config(cls: type, args: argparse.Namespace) -> Any:
+    """Instantiate ``cls`` (and its nested configs) from parsed options."""
+    hints = typing.get_type_hints(cls)
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            kwargs[f.name] = build_config(hints[f.name], args)
+        elif hasattr(args, f.name):
+            value = getattr(args, f.name)
+            kwargs[f.name] = tuple(value) if isinstance(value, list) else value
+    return cls(**kwargs)

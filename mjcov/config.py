@@ -1,0 +1,150 @@
+"""Frozen configuration dataclasses for the world, the reward and the environment.
+
+Every field has a docstring (the CLI turns them into ``--help``) and an accepted range,
+checked at construction so that a bad value fails at ``gymnasium.make`` time with a
+one-line ValueError naming the argument.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from mjcov.names import TIMESTEP
+
+
+def check_range(name: str, value: Any, lo: float, hi: float, integer: bool = False) -> None:
+    """Raise ValueError unless ``lo <= value <= hi`` (and an int when ``integer``)."""
+    kind = "an integer" if integer else "a number"
+    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok_type:
+        raise ValueError(f"{name}={value!r} must be {kind} in [{lo}, {hi}]")
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"{name}={value!r} is out of range: accepted [{lo}, {hi}]")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """The arena and its obstacles (pure geometry, no physics)."""
+
+    grid_size: int = 40
+    """Cells per side of the square arena (the paper's maps: 40 to 500)."""
+    cell_size: float = 0.1
+    """Side of one coverage cell in metres."""
+    num_obstacles: int | None = None
+    """Number of box obstacles; None scales it with the area (obstacle_density)."""
+    obstacle_density: float = 0.25
+    """Boxes per square metre of arena when num_obstacles is None."""
+    obstacle_size_min: float = 0.2
+    """Smallest side of a box obstacle in metres."""
+    obstacle_size_max: float = 0.6
+    """Largest side of a box obstacle in metres."""
+    clearance_margin: float = 0.05
+    """Gap in metres, beyond the robot's diameter, kept between boxes and from the walls."""
+
+    def __post_init__(self) -> None:
+        check_range("grid_size", self.grid_size, 8, 500, integer=True)
+        check_range("cell_size", self.cell_size, 0.02, 1.0)
+        if self.num_obstacles is not None:
+            check_range("num_obstacles", self.num_obstacles, 0, 5000, integer=True)
+        check_range("obstacle_density", self.obstacle_density, 0.0, 5.0)
+        check_range("obstacle_size_min", self.obstacle_size_min, 0.05, 5.0)
+        check_range("obstacle_size_max", self.obstacle_size_max, self.obstacle_size_min, 5.0)
+        check_range("clearance_margin", self.clearance_margin, 0.0, 1.0)
+
+    @property
+    def arena_side(self) -> float:
+        """Side of the square arena in metres."""
+        return self.grid_size * self.cell_size
+
+    @property
+    def obstacle_count(self) -> int:
+        """The number of boxes to place: explicit, or scaled with the area."""
+        if self.num_obstacles is not None:
+            return self.num_obstacles
+        return int(round(self.obstacle_density * self.arena_side**2))
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the named reward terms; the paper's equation (1) plus a collision term."""
+
+    alpha: float = 100.0
+    """Weight of the coverage gain C_t - C_{t-1} (the paper's alpha); 100 makes it percent."""
+    beta: float = 0.5
+    """Weight of the distance driven d(s_t, s_{t-1}) in metres (the paper's beta)."""
+    collision_penalty: float = 0.5
+    """Penalty for each env step that ends with the chassis touching a wall or a box."""
+
+    def __post_init__(self) -> None:
+        check_range("alpha", self.alpha, 0.0, 1e6)
+        check_range("beta", self.beta, 0.0, 1e6)
+        check_range("collision_penalty", self.collision_penalty, 0.0, 1e6)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything MjCoverage-v0 needs; ``EnvConfig.from_kwargs`` takes flat keyword args."""
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    """The arena and its obstacles."""
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    """The reward weights."""
+    num_rangefinders: int = 16
+    """Rays in the rangefinder ring, evenly spaced around the robot."""
+    max_range: float = 2.0
+    """Rangefinder range in metres; no hit within it reads as max_range."""
+    frame_skip: int = 20
+    """Physics substeps of 5 ms per env step (20: a 0.1 s control period)."""
+    coverage_goal: float = 0.99
+    """Coverage of the reachable free area that ends the episode as a success."""
+    time_limit_factor: float = 3.0
+    """Time limit as a multiple of the ideal coverage time (see the env docstring)."""
+    map_size: int = 16
+    """Side, in map cells, of each egocentric map crop in the observation."""
+    map_scales: tuple[int, ...] = (1, 2, 4, 8)
+    """Cells per map cell for each level of the multi-scale maps (powers of two)."""
+
+    def __post_init__(self) -> None:
+        check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)
+        check_range("max_range", self.max_range, 0.3, 20.0)
+        check_range("frame_skip", self.frame_skip, 1, 200, integer=True)
+        check_range("coverage_goal", self.coverage_goal, 0.01, 1.0)
+        check_range("time_limit_factor", self.time_limit_factor, 0.01, 100.0)
+        check_range("map_size", self.map_size, 4, 64, integer=True)
+        if self.map_size % 2:
+            raise ValueError(f"map_size={self.map_size} must be even")
+        scales = tuple(self.map_scales)
+        if not scales or any(not isinstance(s, int) or s < 1 or s & (s - 1) for s in scales):
+            raise ValueError(f"map_scales={scales!r} must be powers of two >= 1")
+        if list(scales) != sorted(set(scales)):
+            raise ValueError(f"map_scales={scales!r} must be strictly increasing")
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> "EnvConfig":
+        """Build from flat keyword arguments such as ``grid_size=100, alpha=1.0``."""
+        groups: dict[str, dict[str, Any]] = {"world": {}, "reward": {}, "env": {}}
+        owners = {f.name: "world" for f in dataclasses.fields(WorldConfig)}
+        owners |= {f.name: "reward" for f in dataclasses.fields(RewardConfig)}
+        owners |= {f.name: "env" for f in dataclasses.fields(cls) if f.name not in groups}
+        for key, value in kwargs.items():
+            if key not in owners:
+                raise ValueError(f"unknown argument {key!r}; accepted: {', '.join(sorted(owners))}")
+            groups[owners[key]][key] = tuple(value) if key == "map_scales" else value
+        return cls(world=WorldConfig(**groups["world"]), reward=RewardConfig(**groups["reward"]),
+                   **groups["env"])
+
+    def to_kwargs(self) -> dict[str, Any]:
+        """The flat keyword arguments that rebuild this config (JSON-friendly)."""
+        out = dataclasses.asdict(self.world) | dataclasses.asdict(self.reward)
+        out |= {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name not in ("world", "reward")}
+        out["map_scales"] = list(self.map_scales)
+        return out
+
+    @property
+    def control_period(self) -> float:
+        """Seconds of simulated time per env step."""
+        return TIMESTEP * self.frame_skip

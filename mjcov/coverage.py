@@ -1,0 +1,135 @@
+"""Coverage bookkeeping and the robot's own multi-scale maps: pure numpy, no physics.
+
+Grids are indexed ``[ix, iy]``, cell ``(ix, iy)`` centred at ``((ix + .5) c, (iy + .5) c)``.
+The hot path (a handful of cells per env step) is plain Python on ints: numpy calls on
+tiny arrays cost more than they save here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+COVERAGE, OBSTACLES = 0, 1
+"""Channels of the multi-scale maps: cells the footprint covered, cells the ring hit."""
+MAP_CHANNELS = ("coverage", "obstacles")
+"""Names of the map channels, in channel order."""
+
+
+def footprint_cells(x: float, y: float, radius: float, cell: float, n: int) -> list[int]:
+    """Flat indices ``ix * n + iy`` of the cells whose centre lies within ``radius`` of (x, y).
+
+    Only the cells of the disc's bounding square are tested, so the cost depends on the
+    footprint, not on the grid size. Cells outside the grid are dropped.
+    """
+    out = []
+    r2 = radius * radius
+    i0, i1 = max(math.ceil((x - radius) / cell - 0.5), 0), min(math.floor((x + radius) / cell - 0.5), n - 1)
+    j0, j1 = max(math.ceil((y - radius) / cell - 0.5), 0), min(math.floor((y + radius) / cell - 0.5), n - 1)
+    for i in range(i0, i1 + 1):
+        dx = (i + 0.5) * cell - x
+        for j in range(j0, j1 + 1):
+            dy = (j + 0.5) * cell - y
+            if dx * dx + dy * dy <= r2:
+                out.append(i * n + j)
+    return out
+
+
+class CoverageGrid:
+    """Covered cells, visit counts and the coverage rate of the reachable free area.
+
+    A visit is a cell entering the footprint: standing still adds none, so
+    ``overlap = (swept - unique) / unique`` measures re-covering, not waiting.
+    """
+
+    def __init__(self, reachable: np.ndarray) -> None:
+        self.n = reachable.shape[0]
+        self.reachable = reachable.ravel().tolist()
+        self.num_reachable = max(int(reachable.sum()), 1)
+        self.covered = np.zeros(reachable.size, dtype=bool)
+        self.visits = np.zeros(reachable.size, dtype=np.int32)
+        self.swept = 0
+        self.unique = 0
+        self.covered_reachable = 0
+        self._under: set[int] = set()
+
+    def mark(self, cells: list[int]) -> list[int]:
+        """Record the footprint ``cells`` of this step; return the cells covered for the first time."""
+        now = set(cells)
+        new = []
+        for k in now - self._under:
+            self.visits[k] += 1
+            self.swept += 1
+            if not self.covered[k]:
+                self.covered[k] = True
+                self.unique += 1
+                self.covered_reachable += self.reachable[k]
+                new.append(k)
+        self._under = now
+        return new
+
+    @property
+    def coverage(self) -> float:
+        """Fraction of the reachable free area covered, in [0, 1]."""
+        return self.covered_reachable / self.num_reachable
+
+    @property
+    def overlap(self) -> float:
+        """(swept - unique) / unique: 0 when no cell was ever entered twice."""
+        return (self.swept - self.unique) / self.unique if self.unique else 0.0
+
+    def covered_grid(self) -> np.ndarray:
+        """(N, N) bool view of the covered cells."""
+        return self.covered.reshape(self.n, self.n)
+
+
+class MultiScaleMaps:
+    """The robot's own maps at several scales, with egocentric crops for the observation.
+
+    Level ``s`` averages s x s fine cells; each level is padded by half a crop so that a
+    crop is one slice copy. Outside the arena reads as obstacle, inside as unknown (0):
+    the designated area's boundary is part of the task, the obstacles in it are not.
+    """
+
+    def __init__(self, grid_size: int, scales: tuple[int, ...], crop: int) -> None:
+        self.n, self.scales, self.crop, self.pad = grid_size, scales, crop, crop // 2 + 1
+        self.levels = [self._empty_level(s) for s in scales]
+        self.sensed = np.zeros(grid_size * grid_size, dtype=bool)
+
+    def _empty_level(self, s: int) -> np.ndarray:
+        m = -(-self.n // s)
+        level = np.zeros((len(MAP_CHANNELS), m + 2 * self.pad, m + 2 * self.pad), np.float32)
+        inside = np.zeros((m * s,), np.float32)
+        inside[: self.n] = 1.0
+        frac = inside.reshape(m, s).mean(axis=1)  # share of each block inside the arena
+        level[OBSTACLES] = 1.0
+        level[OBSTACLES, self.pad:self.pad + m, self.pad:self.pad + m] = 1.0 - np.outer(frac, frac)
+        return level
+
+    def add(self, channel: int, cells: list[int]) -> None:
+        """Add newly marked fine cells (flat indices) to every level of ``channel``."""
+        n, pad = self.n, self.pad
+        for k in cells:
+            i, j = divmod(k, n)
+            for s, level in zip(self.scales, self.levels):
+                level[channel, i // s + pad, j // s + pad] += 1.0 / (s * s)
+
+    def add_obstacle_hits(self, cells: list[int]) -> None:
+        """Mark ring-hit cells as sensed obstacles (each cell once)."""
+        new = [k for k in cells if not self.sensed[k]]
+        self.sensed[new] = True
+        self.add(OBSTACLES, new)
+
+    def crops(self, x: float, y: float, cell: float, out: np.ndarray) -> None:
+        """Write the crops centred on (x, y) into ``out`` of shape (levels, channels, S, S)."""
+        half, pad, crop = self.crop // 2, self.pad, self.crop
+        for k, (s, level) in enumerate(zip(self.scales, self.levels)):
+            limit = level.shape[1] - crop
+            i = min(max(int(x / (cell * s)) + pad - half, 0), limit)
+            j = min(max(int(y / (cell * s)) + pad - half, 0), limit)
+            out[k] = level[:, i:i + crop, j:j + crop]
+
+    def sensed_grid(self) -> np.ndarray:
+        """(N, N) bool view of the sensed obstacle cells."""
+        return self.sensed.reshape(self.n, self.n)

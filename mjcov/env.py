@@ -1,0 +1,238 @@
+"""MjCoverage-v0: coverage path planning for a differential-drive robot in MuJoCo."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from mjcov import worldgen
+from mjcov.config import EnvConfig
+from mjcov.coverage import COVERAGE, MAP_CHANNELS, CoverageGrid, MultiScaleMaps
+from mjcov.mjcf import build_model, robot_dims
+from mjcov.reward import reward_terms
+from mjcov.sensors import Footprint, Ring
+from mjcov.sim import UPRIGHT_MIN, Simulation
+
+MOTION_FEATURES = ("forward_speed", "yaw_rate", "sin_yaw", "cos_yaw", "last_left", "last_right")
+"""Names of the motion part of the observation, in order."""
+ARENA_SLACK = 0.5
+"""Metres beyond the walls at which the robot counts as having left the arena."""
+
+
+class CoverageEnv(gym.Env):
+    """Cover a random, unknown arena with a differential-drive robot, as fast as possible.
+
+    Each episode generates a new walled square arena with box obstacles (mjcov.worldgen)
+    and puts a two-wheeled robot (assets/robot/diffdrive.xml, a 0.30 m disc) at a random
+    free pose. The floor cells under the robot's disc, found by a downward
+    ``mj_multiRay``, count as covered. The robot knows the arena's boundary but not the
+    obstacles in it: it maps them itself from its rangefinder ring.
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``: normalised torques of the left and right wheel motors
+    (1 = 0.5 N m forward). Finite values outside the box are clipped; NaN or inf raises
+    ValueError. Equal torques drive straight; top speed 0.5 m/s.
+
+    ## Observation Space
+    ``Box(-1, 1, (D,), float32)``, the concatenation below (``obs_layout`` gives each
+    part's slice and shape); nothing in it comes from the true obstacle map:
+
+    - ``ranges`` (num_rangefinders): ring distances / max_range, ray k at angle
+      2 pi k / num_rangefinders from the heading, counter-clockwise.
+    - ``motion`` (6): forward speed / top speed, yaw rate / top yaw rate, sin and cos of
+      the heading (a compass), and the last action.
+    - ``maps`` (len(map_scales), 2, map_size, map_size): crops centred on the robot,
+      axis-aligned, of the robot's own maps: channel 0 the covered share of each map cell,
+      channel 1 the sensed-obstacle share (1 outside the arena). Map cell = scale x
+      cell_size. The size does not grow with grid_size.
+
+    With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070.
+
+    ## Rewards
+    The paper's equation (1) plus a collision term, each in ``info`` as ``reward_<name>``
+    and summing to the reward:
+    ``reward_coverage = alpha * (C_t - C_{t-1})`` (C: covered fraction of the reachable
+    free area), ``reward_distance = -beta * d`` (metres driven this step), and
+    ``reward_collision = -collision_penalty`` on each step that ends with the chassis
+    touching a wall or a box.
+
+    ## Starting State
+    A new layout for every reset, drawn from the env's seeded generator: the same seed
+    gives the same world and, for the same actions, the same trajectory. The robot starts
+    at rest at a random free cell centre with a random heading.
+
+    ## Episode End
+    Terminated when coverage >= coverage_goal, when the robot flips (up axis z < 0.5) or
+    leaves the arena. Truncated at ``max_episode_steps = ceil(time_limit_factor * A /
+    (w * v_max * dt))``: A the reachable free area, w = 0.3 m the footprint width, v_max the
+    top speed and dt the control period, i.e. time_limit_factor times the time an ideal
+    sweep would take. If the physics diverges the episode is truncated with
+    ``info["physics_unstable"] = True``; the next reset works as usual.
+
+    ``info`` (after reset and every step): ``coverage``, ``path_length`` (m),
+    ``overlap`` ((swept - unique) / unique), ``collisions`` (contact onsets so far),
+    ``ranges`` (the ring's distances in metres, no hit = max_range), ``steps``,
+    ``max_episode_steps``, ``physics_unstable`` and, after a step, the reward terms.
+
+    ## Arguments
+    ``gymnasium.make("MjCoverage-v0", **kwargs)`` with any field of
+    :class:`mjcov.config.EnvConfig` flattened (``grid_size``, ``cell_size``,
+    ``num_obstacles``, ``num_rangefinders``, ``max_range``, ``frame_skip``,
+    ``coverage_goal``, ``alpha``, ``beta``, ``collision_penalty``, ...) and
+    ``render_mode="rgb_array"`` (a top-down view with the coverage drawn on the floor).
+    A bad value raises ValueError naming the argument and its accepted range.
+
+    ## Version History
+    - v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480,
+                 **kwargs: Any) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r}; accepted: None, 'rgb_array'")
+        self.config = cfg = EnvConfig.from_kwargs(**kwargs)
+        self.render_mode, self.width, self.height = render_mode, width, height
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / cfg.control_period)}
+        self.frame_skip = cfg.frame_skip
+        self.robot = robot_dims()
+        self.obs_layout = _obs_layout(cfg)
+        dim = self.obs_layout["maps"][1]
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._max_yaw_rate = 2.0 * self.robot.max_speed / (2.0 * self.robot.half_track)
+        self._renderer = None
+        self.sim: Simulation | None = None
+
+    # -- the Gymnasium API -------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        cfg = self.config
+        self.layout = worldgen.generate(cfg.world, self.robot.radius,
+                                        int(self.np_random.integers(2**63 - 1)))
+        self.sim = Simulation(build_model(self.layout, cfg.num_rangefinders, cfg.max_range),
+                              cfg.frame_skip)
+        n, c = cfg.world.grid_size, cfg.world.cell_size
+        self.grid = CoverageGrid(self.layout.reachable)
+        self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size)
+        self.ring = Ring(self.model, self.data, cfg.num_rangefinders, cfg.max_range)
+        self.footprint = Footprint(self.model, self.data, self.robot.radius, c, n)
+        w = 2.0 * self.robot.radius
+        self.max_episode_steps = math.ceil(cfg.time_limit_factor * self.layout.reachable_area
+                                           / (w * self.robot.max_speed * cfg.control_period))
+        self.steps, self.path_length, self.collisions, self._touching = 0, 0.0, 0, False
+        self._action = (0.0, 0.0)
+        self._obs = np.zeros(self.observation_space.shape, np.float32)
+        self._pose = self.sim.pose()
+        self._sense()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        return self._obs.copy(), self._info(False)
+
+    def step(self, action):
+        if self.sim is None:
+            raise RuntimeError("call reset() before step()")
+        left, right = _check_action(action)
+        self._action = (left, right)
+        before = self.grid.coverage
+        unstable = self.sim.step(left, right)
+        x0, y0, _ = self._pose
+        self._pose = x, y, _ = self.sim.pose()
+        dist = 0.0 if unstable else math.hypot(x - x0, y - y0)
+        self.path_length += dist
+        touching = self.sim.in_contact()
+        self.collisions += touching and not self._touching
+        self._touching = touching
+        self._sense()
+        self.steps += 1
+        terms = reward_terms(self.config.reward, self.grid.coverage - before, dist, touching)
+        terminated = (self.grid.coverage >= self.config.coverage_goal
+                      or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
+        truncated = unstable or self.steps >= self.max_episode_steps
+        info = self._info(unstable)
+        info.update(terms)
+        return self._obs.copy(), sum(terms.values()), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.sim is None:
+            return None
+        from mjcov.render import TopDownRenderer
+
+        if self._renderer is None:
+            self._renderer = TopDownRenderer(self.model, self.width, self.height)
+        return self._renderer.render(self.data, self.grid.covered_grid())
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- the pieces ------------------------------------------------------------------
+    @property
+    def model(self):
+        """The compiled MjModel of the current world (a new one every reset)."""
+        return self.sim.model if self.sim else None
+
+    @property
+    def data(self):
+        """The MjData of the current world."""
+        return self.sim.data if self.sim else None
+
+    def _sense(self) -> None:
+        """Footprint and ring rays; update the grid, the maps and the observation."""
+        cfg, x, y, yaw = self.config, *self._pose
+        n, c = cfg.world.grid_size, cfg.world.cell_size
+        new = self.grid.mark(self.footprint.cast(x, y))
+        self.maps.add(COVERAGE, new)
+        self.ranges, origin = self.ring.cast()
+        self.maps.add_obstacle_hits(self.ring.hit_cells(self.ranges, origin, c, n))
+        lay, obs = self.obs_layout, self._obs
+        a, b = lay["ranges"][:2]
+        obs[a:b] = self.ranges
+        obs[a:b] *= 1.0 / cfg.max_range
+        speed, yaw_rate = self.sim.velocity(yaw)
+        a, b = lay["motion"][:2]
+        obs[a:b] = (speed / self.robot.max_speed, yaw_rate / self._max_yaw_rate,
+                    math.sin(yaw), math.cos(yaw), *self._action)
+        np.clip(obs[a:a + 2], -1.0, 1.0, out=obs[a:a + 2])
+        a, b, shape = lay["maps"]
+        self.maps.crops(x, y, c, obs[a:b].reshape(shape))
+
+    def _in_arena(self, x: float, y: float) -> bool:
+        side = self.config.world.arena_side
+        return -ARENA_SLACK < x < side + ARENA_SLACK and -ARENA_SLACK < y < side + ARENA_SLACK
+
+    def _info(self, unstable: bool) -> dict[str, Any]:
+        g = self.grid
+        return {"coverage": g.coverage, "path_length": self.path_length, "overlap": g.overlap,
+                "collisions": self.collisions, "ranges": np.array(self.ranges),
+                "steps": self.steps, "max_episode_steps": self.max_episode_steps,
+                "physics_unstable": unstable}
+
+
+def _obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
+    """Name -> (start, stop, shape) of each part of the flat observation."""
+    shapes = {"ranges": (cfg.num_rangefinders,), "motion": (len(MOTION_FEATURES),),
+              "maps": (len(cfg.map_scales), len(MAP_CHANNELS), cfg.map_size, cfg.map_size)}
+    layout, start = {}, 0
+    for name, shape in shapes.items():
+        stop = start + math.prod(shape)
+        layout[name] = (start, stop, shape)
+        start = stop
+    return layout
+
+
+def _check_action(action: Any) -> tuple[float, float]:
+    """Finite actions are clipped to [-1, 1]; NaN or inf raises ValueError."""
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (2,):
+        raise ValueError(f"action must have shape (2,) (left, right torque); got {np.shape(action)}")
+    left, right = a.tolist()
+    if not (math.isfinite(left) and math.isfinite(right)):
+        raise ValueError(f"action={a.tolist()} must be finite; accepted: [-1, 1] each")
+    return min(max(left, -1.0), 1.0), min(max(right, -1.0), 1.0)

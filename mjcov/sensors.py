@@ -1,0 +1,98 @@
+"""What the robot senses: the rangefinder ring and the footprint raycast, one
+``mj_multiRay`` call each per env step.
+
+All ring sites sit at one point (the chassis centre at ring height) and differ only in
+direction, so a single multi-ray from that point reproduces every rangefinder exactly.
+The footprint rays fan out from a point above the robot to the centres of the floor
+cells under its disc, and see only the floor's geom group.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from mjcov import names
+from mjcov.coverage import footprint_cells
+
+FOOTPRINT_EYE_HEIGHT = 1.0
+"""Height in metres of the point the footprint rays start from."""
+HIT_NUDGE = 1e-3
+"""Metres a ring hit point is pushed along its ray, into the obstacle it hit."""
+
+
+def _group_mask(group: int) -> np.ndarray:
+    mask = np.zeros(6, dtype=np.uint8)
+    mask[group] = 1
+    return mask
+
+
+class Ring:
+    """The rangefinder ring: distances in metres, and the floor cells its rays hit."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, num: int,
+                 max_range: float) -> None:
+        self.model, self.data, self.num, self.max_range = model, data, num, max_range
+        p = names.ROBOT_PREFIX
+        self.site_ids = [model.site(p + names.RANGEFINDER_SITE.format(i=i)).id for i in range(num)]
+        self.body_exclude = model.body(p + names.CHASSIS_BODY).id
+        self.groups = _group_mask(names.OBSTACLE_GROUP)
+        self.vec = np.zeros(3 * num)
+        self.dist = np.zeros(num)
+        self.geomid = np.zeros(num, dtype=np.int32)
+
+    def cast(self) -> tuple[list[float], list[float]]:
+        """Ranges in metres (no hit reads max_range) and the ray origin ``[x, y, z]``."""
+        d = self.data
+        origin = d.site_xpos[self.site_ids[0]]
+        self.vec[:] = d.site_xmat[self.site_ids][:, 2::3].ravel()  # each site's z axis
+        mujoco.mj_multiRay(self.model, d, origin, self.vec, self.groups, 1, self.body_exclude,
+                           self.geomid, self.dist, None, self.num, self.max_range)
+        mr = self.max_range
+        ranges = [mr if (r < 0 or r > mr) else r for r in self.dist.tolist()]
+        return ranges, origin.tolist()
+
+    def hit_cells(self, ranges: list[float], origin: list[float], cell: float,
+                  n: int) -> list[int]:
+        """Flat indices of the grid cells where a ray hit something within range."""
+        vec = self.vec.tolist()
+        out = []
+        for k, r in enumerate(ranges):
+            if r >= self.max_range:
+                continue
+            i = math.floor((origin[0] + (r + HIT_NUDGE) * vec[3 * k]) / cell)
+            j = math.floor((origin[1] + (r + HIT_NUDGE) * vec[3 * k + 1]) / cell)
+            if 0 <= i < n and 0 <= j < n:
+                out.append(i * n + j)
+        return out
+
+
+class Footprint:
+    """Downward rays at the floor cells under the robot's disc; returns the cells hit."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, radius: float,
+                 cell: float, n: int) -> None:
+        self.model, self.data, self.radius, self.cell, self.n = model, data, radius, cell, n
+        self.groups = _group_mask(names.FLOOR_GROUP)
+        side = math.ceil(2 * radius / cell) + 2
+        self.vec = np.zeros(3 * side * side)
+        self.dist = np.zeros(side * side)
+        self.geomid = np.zeros(side * side, dtype=np.int32)
+
+    def cast(self, x: float, y: float) -> list[int]:
+        """Flat indices of the floor cells under the disc at (x, y) that the rays hit."""
+        cells = footprint_cells(x, y, self.radius, self.cell, self.n)
+        if not cells:
+            return cells
+        n, c, h = self.n, self.cell, FOOTPRINT_EYE_HEIGHT
+        vec = []
+        for k in cells:
+            i, j = divmod(k, n)
+            vec += ((i + 0.5) * c - x, (j + 0.5) * c - y, -h)
+        m = len(cells)
+        self.vec[: 3 * m] = vec
+        mujoco.mj_multiRay(self.model, self.data, [x, y, h], self.vec[: 3 * m], self.groups, 1,
+                           -1, self.geomid[:m], self.dist[:m], None, m, 2.0 * h)
+        return [k for k, g in zip(cells, self.geomid[:m].tolist()) if g >= 0]

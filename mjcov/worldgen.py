@@ -1,0 +1,187 @@
+"""Random arenas with box obstacles, as in the paper: pure numpy, seeded, no physics.
+
+A layout is a walled square of ``grid_size`` x ``grid_size`` cells with axis-aligned boxes
+that keep a clearance from each other and from the walls of at least the robot's diameter
+plus a margin, so no passage is ever blocked. Grids are indexed ``[ix, iy]``; cell
+``(ix, iy)`` has its centre at ``((ix + 0.5) * cell, (iy + 0.5) * cell)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjcov.config import WorldConfig
+
+MAX_TRIES_PER_BOX = 400
+"""Rejected candidate positions allowed per box before placement is declared impossible."""
+START_MARGIN = 0.02
+"""Extra clearance in metres around the robot's disc at the start pose."""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One generated world: the boxes, the start pose and the grids derived from them."""
+
+    config: WorldConfig
+    """The parameters it was generated from."""
+    robot_radius: float
+    """Radius of the robot's footprint disc in metres."""
+    boxes: np.ndarray
+    """(n, 4) float64 rows ``cx, cy, hx, hy``: box centres and half-sides in metres."""
+    start: tuple[float, float, float]
+    """Start pose ``x, y, yaw`` in metres and radians."""
+    occupancy: np.ndarray
+    """(N, N) bool: cells whose centre lies inside a box (the true obstacle map)."""
+    cfree: np.ndarray
+    """(N, N) bool: cells whose centre can hold the robot's centre without touching anything."""
+    reachable: np.ndarray
+    """(N, N) bool: cells the robot's footprint can sweep from the start pose."""
+
+    @property
+    def reachable_area(self) -> float:
+        """Reachable free area in square metres: the coverage rate's denominator."""
+        return float(self.reachable.sum()) * self.config.cell_size**2
+
+
+def clearance(config: WorldConfig, robot_radius: float) -> float:
+    """Minimum gap between boxes, and from the walls, in metres.
+
+    The robot's diameter plus the margin, and at least two cells beyond the diameter so
+    that every gap holds a connected band of cell centres on the grid.
+    """
+    return 2.0 * robot_radius + max(config.clearance_margin, 2.0 * config.cell_size)
+
+
+def generate(config: WorldConfig, robot_radius: float, seed: int) -> Layout:
+    """Generate the layout for ``seed``; ValueError where the parameters make it impossible."""
+    rng = np.random.default_rng(seed)
+    boxes = place_boxes(config, robot_radius, rng)
+    occupancy = box_cells(boxes, config.grid_size, config.cell_size, inflate=0.0)
+    cfree = free_centres(boxes, config, robot_radius)
+    start_ok = free_centres(boxes, config, robot_radius + START_MARGIN)
+    candidates = np.flatnonzero(start_ok)
+    if candidates.size == 0:
+        raise ValueError(f"grid_size={config.grid_size} leaves no room for the robot "
+                         f"(radius {robot_radius} m); raise grid_size or cell_size")
+    ix, iy = np.unravel_index(rng.choice(candidates), cfree.shape)
+    c = config.cell_size
+    start = (float((ix + 0.5) * c), float((iy + 0.5) * c), float(rng.uniform(-np.pi, np.pi)))
+    labels = component_labels(cfree)
+    component = labels == labels[ix, iy]
+    reachable = dilate_disc(component, robot_radius / c)
+    return Layout(config, robot_radius, boxes, start, occupancy, cfree, reachable)
+
+
+def place_boxes(config: WorldConfig, robot_radius: float, rng: np.random.Generator) -> np.ndarray:
+    """Rejection-sample ``config.obstacle_count`` boxes that keep the clearance."""
+    n, side = config.obstacle_count, config.arena_side
+    gap = clearance(config, robot_radius)
+    lo, hi = config.obstacle_size_min / 2, config.obstacle_size_max / 2
+    if n and 2 * (lo + gap) > side:
+        raise ValueError(f"grid_size={config.grid_size} ({side:.2f} m) is too small for one box "
+                         f"of obstacle_size_min={config.obstacle_size_min} with {gap:.2f} m "
+                         f"clearance; lower num_obstacles or raise grid_size")
+    boxes = np.zeros((n, 4))
+    placed, tries = 0, 0
+    while placed < n:
+        if tries > MAX_TRIES_PER_BOX * (placed + 1):
+            raise ValueError(f"num_obstacles={n} cannot be placed with {gap:.2f} m clearance "
+                             f"in a {side:.2f} m arena (placed {placed}); lower num_obstacles "
+                             f"or obstacle_size_max, or raise grid_size")
+        tries += 1
+        hx, hy = rng.uniform(lo, hi, size=2)
+        cx = rng.uniform(gap + hx, side - gap - hx) if side - 2 * (gap + hx) > 0 else -1.0
+        cy = rng.uniform(gap + hy, side - gap - hy) if side - 2 * (gap + hy) > 0 else -1.0
+        if cx < 0 or cy < 0:
+            continue
+        if placed and box_distance(boxes[:placed], cx, cy, hx, hy).min() < gap:
+            continue
+        boxes[placed] = cx, cy, hx, hy
+        placed += 1
+    return boxes
+
+
+def box_distance(boxes: np.ndarray, cx: float, cy: float, hx: float, hy: float) -> np.ndarray:
+    """Euclidean gap between each of ``boxes`` and one axis-aligned box (0 when they overlap)."""
+    dx = np.maximum(np.abs(boxes[:, 0] - cx) - boxes[:, 2] - hx, 0.0)
+    dy = np.maximum(np.abs(boxes[:, 1] - cy) - boxes[:, 3] - hy, 0.0)
+    return np.hypot(dx, dy)
+
+
+def box_cells(boxes: np.ndarray, grid_size: int, cell: float, inflate: float) -> np.ndarray:
+    """(N, N) bool: cells whose centre lies within ``inflate`` metres of (or inside) a box."""
+    grid = np.zeros((grid_size, grid_size), dtype=bool)
+    centres = (np.arange(grid_size) + 0.5) * cell
+    for cx, cy, hx, hy in boxes:
+        i0, i1 = _index_span(cx - hx - inflate, cx + hx + inflate, cell, grid_size)
+        j0, j1 = _index_span(cy - hy - inflate, cy + hy + inflate, cell, grid_size)
+        dx = np.maximum(np.abs(centres[i0:i1] - cx) - hx, 0.0)
+        dy = np.maximum(np.abs(centres[j0:j1] - cy) - hy, 0.0)
+        grid[i0:i1, j0:j1] |= dx[:, None] ** 2 + dy[None, :] ** 2 <= inflate**2
+    return grid
+
+
+def _index_span(lo: float, hi: float, cell: float, n: int) -> tuple[int, int]:
+    """Indices [i0, i1) of the cells whose centres may lie in [lo, hi]."""
+    return max(int(np.floor(lo / cell - 0.5)), 0), min(int(np.ceil(hi / cell + 0.5)), n)
+
+
+def free_centres(boxes: np.ndarray, config: WorldConfig, radius: float) -> np.ndarray:
+    """(N, N) bool: cell centres at least ``radius`` from every box and wall."""
+    n, c = config.grid_size, config.cell_size
+    centres = (np.arange(n) + 0.5) * c
+    inside = (centres >= radius) & (centres <= config.arena_side - radius)
+    free = inside[:, None] & inside[None, :]
+    return free & ~box_cells(boxes, n, c, inflate=radius)
+
+
+def dilate_disc(mask: np.ndarray, radius_cells: float) -> np.ndarray:
+    """Cells whose centre lies within ``radius_cells`` of a True cell's centre."""
+    out = mask.copy()
+    r = int(np.floor(radius_cells))
+    n0, n1 = mask.shape
+    for dx in range(-r, r + 1):
+        for dy in range(-r, r + 1):
+            if (dx or dy) and dx * dx + dy * dy <= radius_cells**2 + 1e-9:
+                src = mask[max(-dx, 0):n0 - max(dx, 0), max(-dy, 0):n1 - max(dy, 0)]
+                out[max(dx, 0):n0 - max(-dx, 0), max(dy, 0):n1 - max(-dy, 0)] |= src
+    return out
+
+
+def component_labels(mask: np.ndarray) -> np.ndarray:
+    """4-connected component labels of ``mask`` (0 where False), by row runs and union-find.
+
+    Each row's runs of True cells are nodes; runs in neighbouring rows that share a column
+    are joined. Cost grows with the number of runs, not of cells, so grid 500 is cheap.
+    """
+    runs: list[tuple[int, int, int]] = []  # (row, start, stop)
+    row_first: list[int] = []
+    for i, row in enumerate(mask):
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], row.view(np.int8), [0]))))
+        row_first.append(len(runs))
+        runs += [(i, int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
+    row_first.append(len(runs))
+    parent = list(range(len(runs)))
+
+    def find(k: int) -> int:
+        while parent[k] != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    for i in range(1, mask.shape[0]):
+        p, p_end = row_first[i - 1], row_first[i]
+        for k in range(row_first[i], row_first[i + 1]):
+            _, a, b = runs[k]
+            while p < p_end and runs[p][2] <= a:  # previous-row runs ending before this one
+                p += 1
+            q = p
+            while q < p_end and runs[q][1] < b:  # every overlapping run
+                parent[find(k)] = find(q)
+                q += 1
+    labels = np.zeros(mask.shape, dtype=np.int32)
+    for k, (i, a, b) in enumerate(runs):
+        labels[i, a:b] = find(k) + 1
+    return labels
