@@ -5,6 +5,12 @@ Importing the package registers the Gymnasium environment ``MjCoverage-v0``.
 
 from __future__ import annotations
 
+import os
+
+# Offscreen rendering through EGL works on CPU-only machines (Mesa's llvmpipe); it must be
+# chosen before mujoco is first imported. A user's own MUJOCO_GL wins.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 __version__ = "0.1.0"
 
 ENV_ID = "MjCoverage-v0"

@@ -117,8 +117,11 @@ class MultiScaleMaps:
 
     def add_obstacle_hits(self, cells: list[int]) -> None:
         """Mark ring-hit cells as sensed obstacles (each cell once)."""
-        new = [k for k in cells if not self.sensed[k]]
-        self.sensed[new] = True
+        new = []
+        for k in cells:
+            if not self.sensed[k]:
+                self.sensed[k] = True
+                new.append(k)
         self.add(OBSTACLES, new)
 
     def crops(self, x: float, y: float, cell: float, out: np.ndarray) -> None:

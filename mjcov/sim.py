@@ -15,6 +15,9 @@ import numpy as np
 
 from mjcov import names
 
+_BADQPOS, _BADQVEL, _BADQACC = (int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                                int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                                int(mujoco.mjtWarning.mjWARN_BADQACC))
 UPRIGHT_MIN = 0.5
 """Smallest z-component of the chassis' up axis before the robot counts as flipped."""
 
@@ -40,15 +43,22 @@ class Simulation:
     def step(self, left: float, right: float) -> bool:
         """Apply the wheel controls for ``frame_skip`` substeps; True if the physics diverged.
 
-        MuJoCo resets the data itself when it diverges (``mjWARN_BADQACC``): that shows as
-        the warning count rising, or as ``data.time`` going back.
+        Kinematics are recomputed afterwards so that sites (the ring) match the final qpos.
+        MuJoCo resets the data itself when it diverges (``mjWARN_BADQPOS/QVEL/QACC``):
+        that shows as those warning counts rising, or as ``data.time`` going back.
         """
         d = self.data
         d.ctrl[self.act_ids[0]] = left
         d.ctrl[self.act_ids[1]] = right
-        t0, bad0 = d.time, d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        t0, bad0 = d.time, self._divergences()
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
-        return d.time < t0 or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > bad0
+        mujoco.mj_kinematics(self.model, d)  # site poses of the final state, not one substep back
+        return d.time < t0 or self._divergences() > bad0
+
+    def _divergences(self) -> int:
+        """How often MuJoCo has found NaN, inf or huge values in qpos, qvel or qacc."""
+        w = self.data.warning
+        return w[_BADQPOS].number + w[_BADQVEL].number + w[_BADQACC].number
 
     def pose(self) -> tuple[float, float, float]:
         """The chassis' planar pose ``x, y, yaw``."""

@@ -15,7 +15,9 @@ import numpy as np
 from mjcov.config import WorldConfig
 
 MAX_TRIES_PER_BOX = 400
-"""Rejected candidate positions allowed per box before placement is declared impossible."""
+"""Rejected candidate positions in a row before a placement attempt gives up."""
+MAX_RESTARTS = 20
+"""Placement attempts from scratch before the parameters are declared impossible."""
 START_MARGIN = 0.02
 """Extra clearance in metres around the robot's disc at the start pose."""
 
@@ -75,32 +77,45 @@ def generate(config: WorldConfig, robot_radius: float, seed: int) -> Layout:
 
 
 def place_boxes(config: WorldConfig, robot_radius: float, rng: np.random.Generator) -> np.ndarray:
-    """Rejection-sample ``config.obstacle_count`` boxes that keep the clearance."""
+    """Rejection-sample ``config.obstacle_count`` boxes that keep the clearance.
+
+    Sequential placement can paint itself into a corner, so it restarts a bounded number
+    of times before it declares the parameters impossible.
+    """
     n, side = config.obstacle_count, config.arena_side
     gap = clearance(config, robot_radius)
-    lo, hi = config.obstacle_size_min / 2, config.obstacle_size_max / 2
-    if n and 2 * (lo + gap) > side:
+    if n and 2 * (config.obstacle_size_min / 2 + gap) > side:
         raise ValueError(f"grid_size={config.grid_size} ({side:.2f} m) is too small for one box "
                          f"of obstacle_size_min={config.obstacle_size_min} with {gap:.2f} m "
                          f"clearance; lower num_obstacles or raise grid_size")
+    most = 0
+    for _ in range(MAX_RESTARTS):
+        boxes = _place_sequentially(config, gap, rng)
+        if len(boxes) == n:
+            return boxes
+        most = max(most, len(boxes))
+    raise ValueError(f"num_obstacles={n} cannot be placed with {gap:.2f} m clearance in a "
+                     f"{side:.2f} m arena (at most {most} fit in {MAX_RESTARTS} tries); lower "
+                     f"num_obstacles or obstacle_size_max, or raise grid_size")
+
+
+def _place_sequentially(config: WorldConfig, gap: float, rng: np.random.Generator) -> np.ndarray:
+    """Place boxes one by one; stop early (returning fewer) when one will not fit."""
+    n, side = config.obstacle_count, config.arena_side
+    lo, hi = config.obstacle_size_min / 2, config.obstacle_size_max / 2
     boxes = np.zeros((n, 4))
-    placed, tries = 0, 0
-    while placed < n:
-        if tries > MAX_TRIES_PER_BOX * (placed + 1):
-            raise ValueError(f"num_obstacles={n} cannot be placed with {gap:.2f} m clearance "
-                             f"in a {side:.2f} m arena (placed {placed}); lower num_obstacles "
-                             f"or obstacle_size_max, or raise grid_size")
-        tries += 1
+    placed, misses = 0, 0
+    while placed < n and misses < MAX_TRIES_PER_BOX:
         hx, hy = rng.uniform(lo, hi, size=2)
-        cx = rng.uniform(gap + hx, side - gap - hx) if side - 2 * (gap + hx) > 0 else -1.0
-        cy = rng.uniform(gap + hy, side - gap - hy) if side - 2 * (gap + hy) > 0 else -1.0
-        if cx < 0 or cy < 0:
-            continue
-        if placed and box_distance(boxes[:placed], cx, cy, hx, hy).min() < gap:
+        room_x, room_y = side - 2 * (gap + hx), side - 2 * (gap + hy)
+        cx, cy = gap + hx + rng.uniform(0, max(room_x, 0)), gap + hy + rng.uniform(0, max(room_y, 0))
+        if room_x < 0 or room_y < 0 or (
+                placed and box_distance(boxes[:placed], cx, cy, hx, hy).min() < gap):
+            misses += 1
             continue
         boxes[placed] = cx, cy, hx, hy
-        placed += 1
-    return boxes
+        placed, misses = placed + 1, 0
+    return boxes[:placed]
 
 
 def box_distance(boxes: np.ndarray, cx: float, cy: float, hx: float, hy: float) -> np.ndarray:
