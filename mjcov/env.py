@@ -135,12 +135,22 @@ class CoverageEnv(gym.Env):
         return self._obs.copy(), self._info(False)
 
     def step(self, action):
+        return self.finish_step(self.sim.step(*self.begin_step(action)))
+
+    def begin_step(self, action) -> tuple[float, float]:
+        """Check and record the action: the wheel controls for the physics."""
         if self.sim is None:
             raise RuntimeError("call reset() before step()")
-        left, right = _check_action(action)
-        self._action = (left, right)
+        self._action = _check_action(action)
+        return self._action
+
+    def finish_step(self, unstable: bool):
+        """Everything after the physics: sensing, coverage, reward and episode end.
+
+        Split from ``step`` so that the vector env can run the physics of all its worlds
+        in parallel, then finish each world.
+        """
         before = self.grid.coverage
-        unstable = self.sim.step(left, right)
         x0, y0, _ = self._pose
         self._pose = x, y, _ = self.sim.pose()
         dist = 0.0 if unstable else math.hypot(x - x0, y - y0)
@@ -192,14 +202,13 @@ class CoverageEnv(gym.Env):
         self.ranges, origin = self.ring.cast()
         self.maps.add_obstacle_hits(self.ring.hit_cells(self.ranges, origin, c, n))
         lay, obs = self.obs_layout, self._obs
-        a, b = lay["ranges"][:2]
-        obs[a:b] = self.ranges
-        obs[a:b] *= 1.0 / cfg.max_range
+        inv = 1.0 / cfg.max_range
         speed, yaw_rate = self.sim.velocity(yaw)
-        a, b = lay["motion"][:2]
-        obs[a:b] = (speed / self.robot.max_speed, yaw_rate / self._max_yaw_rate,
-                    math.sin(yaw), math.cos(yaw), *self._action)
-        np.clip(obs[a:a + 2], -1.0, 1.0, out=obs[a:a + 2])
+        speed = min(max(speed / self.robot.max_speed, -1.0), 1.0)
+        yaw_rate = min(max(yaw_rate / self._max_yaw_rate, -1.0), 1.0)
+        a, b = lay["ranges"][0], lay["motion"][1]  # ranges and motion are adjacent
+        obs[a:b] = [r * inv for r in self.ranges] + [
+            speed, yaw_rate, math.sin(yaw), math.cos(yaw), *self._action]
         a, b, shape = lay["maps"]
         self.maps.crops(x, y, c, obs[a:b].reshape(shape))
 
@@ -229,10 +238,14 @@ def _obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
 
 def _check_action(action: Any) -> tuple[float, float]:
     """Finite actions are clipped to [-1, 1]; NaN or inf raises ValueError."""
-    a = np.asarray(action, dtype=np.float64).reshape(-1)
-    if a.shape != (2,):
-        raise ValueError(f"action must have shape (2,) (left, right torque); got {np.shape(action)}")
-    left, right = a.tolist()
+    if isinstance(action, np.ndarray) and action.shape == (2,):
+        left, right = action.tolist()  # the fast path: one call instead of three
+    else:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,) (left, right torque); "
+                             f"got {np.shape(action)}")
+        left, right = a.tolist()
     if not (math.isfinite(left) and math.isfinite(right)):
-        raise ValueError(f"action={a.tolist()} must be finite; accepted: [-1, 1] each")
+        raise ValueError(f"action={[left, right]} must be finite; accepted: [-1, 1] each")
     return min(max(left, -1.0), 1.0), min(max(right, -1.0), 1.0)

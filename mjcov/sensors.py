@@ -37,22 +37,27 @@ class Ring:
         self.model, self.data, self.num, self.max_range = model, data, num, max_range
         p = names.ROBOT_PREFIX
         self.site_ids = [model.site(p + names.RANGEFINDER_SITE.format(i=i)).id for i in range(num)]
+        first = self.site_ids[0]
+        if self.site_ids != list(range(first, first + num)):
+            raise RuntimeError("rangefinder sites must be consecutive in the model")
+        self._z_axes = data.site_xmat[first:first + num, 2::3]  # live view of each site's z axis
+        self._origin = data.site_xpos[first]
         self.body_exclude = model.body(p + names.CHASSIS_BODY).id
         self.groups = _group_mask(names.OBSTACLE_GROUP)
         self.vec = np.zeros(3 * num)
+        self._vec3 = self.vec.reshape(num, 3)
         self.dist = np.zeros(num)
         self.geomid = np.zeros(num, dtype=np.int32)
 
     def cast(self) -> tuple[list[float], list[float]]:
         """Ranges in metres (no hit reads max_range) and the ray origin ``[x, y, z]``."""
-        d = self.data
-        origin = d.site_xpos[self.site_ids[0]]
-        self.vec[:] = d.site_xmat[self.site_ids][:, 2::3].ravel()  # each site's z axis
-        mujoco.mj_multiRay(self.model, d, origin, self.vec, self.groups, 1, self.body_exclude,
-                           self.geomid, self.dist, None, self.num, self.max_range)
+        np.copyto(self._vec3, self._z_axes)
+        mujoco.mj_multiRay(self.model, self.data, self._origin, self.vec, self.groups, 1,
+                           self.body_exclude, self.geomid, self.dist, None, self.num,
+                           self.max_range)
         mr = self.max_range
         ranges = [mr if (r < 0 or r > mr) else r for r in self.dist.tolist()]
-        return ranges, origin.tolist()
+        return ranges, self._origin.tolist()
 
     def hit_cells(self, ranges: list[float], origin: list[float], cell: float,
                   n: int) -> list[int]:

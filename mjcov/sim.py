@@ -15,9 +15,9 @@ import numpy as np
 
 from mjcov import names
 
-_BADQPOS, _BADQVEL, _BADQACC = (int(mujoco.mjtWarning.mjWARN_BADQPOS),
-                                int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                                int(mujoco.mjtWarning.mjWARN_BADQACC))
+_DIVERGENCE_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                        int(mujoco.mjtWarning.mjWARN_BADQACC)]
+"""The warnings MuJoCo raises when it resets a diverged simulation."""
 UPRIGHT_MIN = 0.5
 """Smallest z-component of the chassis' up axis before the robot counts as flipped."""
 
@@ -38,6 +38,9 @@ class Simulation:
                         model.actuator(p + names.RIGHT_MOTOR).id]
         groups = model.geom_group
         self.obstacle_geoms = frozenset(np.flatnonzero(groups == names.OBSTACLE_GROUP).tolist())
+        lo, hi = min(_DIVERGENCE_WARNINGS), max(_DIVERGENCE_WARNINGS) + 1
+        assert hi - lo == len(_DIVERGENCE_WARNINGS)
+        self._bad_counts = self.data.warning.number[lo:hi]  # a live view
         mujoco.mj_forward(model, self.data)
 
     def step(self, left: float, right: float) -> bool:
@@ -57,8 +60,7 @@ class Simulation:
 
     def _divergences(self) -> int:
         """How often MuJoCo has found NaN, inf or huge values in qpos, qvel or qacc."""
-        w = self.data.warning
-        return w[_BADQPOS].number + w[_BADQVEL].number + w[_BADQACC].number
+        return sum(self._bad_counts.tolist())
 
     def pose(self) -> tuple[float, float, float]:
         """The chassis' planar pose ``x, y, yaw``."""

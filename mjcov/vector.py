@@ -43,7 +43,7 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         threads = num_threads or min(num_envs, os.cpu_count() or 1)
         self._chunks = [list(range(num_envs))[k::threads] for k in range(threads)]
-        self._pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
+        self._pool = ThreadPoolExecutor(max_workers=threads - 1) if threads > 1 else None
         self._done = np.zeros(num_envs, dtype=bool)
         self._results: list[Any] = [None] * num_envs
 
@@ -52,11 +52,10 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         def run(chunk: list[int]) -> None:
             for i in chunk:
                 fn(i)
-        if self._pool is None:
-            run(self._chunks[0])
-        else:
-            for f in [self._pool.submit(run, c) for c in self._chunks]:
-                f.result()
+        futures = [self._pool.submit(run, c) for c in self._chunks[1:]] if self._pool else []
+        run(self._chunks[0])
+        for f in futures:
+            f.result()
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         seeds = seed if isinstance(seed, list) else [
@@ -76,15 +75,15 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         actions = np.asarray(actions)
         if actions.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}; got {actions.shape}")
-
-        def one(i: int) -> None:
+        controls = {i: self.envs[i].begin_step(actions[i])
+                    for i in range(self.num_envs) if not self._done[i]}
+        unstable = self._physics(controls)
+        for i in range(self.num_envs):
             if self._done[i]:
                 obs, info = self.envs[i].reset()
                 self._results[i] = (obs, 0.0, False, False, info)
             else:
-                self._results[i] = self.envs[i].step(actions[i])
-
-        self._map(one)
+                self._results[i] = self.envs[i].finish_step(unstable[i])
         obs = np.stack([r[0] for r in self._results])
         rewards = np.array([r[1] for r in self._results], dtype=np.float64)
         terminated = np.array([r[2] for r in self._results], dtype=bool)
@@ -94,6 +93,18 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         for i, r in enumerate(self._results):
             infos = self._add_info(infos, r[4], i)
         return obs, rewards, terminated, truncated, infos
+
+    def _physics(self, controls: dict[int, tuple[float, float]]) -> dict[int, bool]:
+        """Step the physics of the worlds in ``controls``: one chunk per thread, the calling
+        thread taking the first, so a vector step costs one hand-off per extra thread."""
+        def run(chunk: list[int]) -> list[tuple[int, bool]]:
+            return [(i, self.envs[i].sim.step(*controls[i])) for i in chunk if i in controls]
+
+        futures = [self._pool.submit(run, c) for c in self._chunks[1:]] if self._pool else []
+        done = run(self._chunks[0])
+        for f in futures:
+            done += f.result()
+        return dict(done)
 
     def render(self):
         return tuple(env.render() for env in self.envs)
