@@ -75,15 +75,15 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         actions = np.asarray(actions)
         if actions.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}; got {actions.shape}")
-        controls = {i: self.envs[i].begin_step(actions[i])
-                    for i in range(self.num_envs) if not self._done[i]}
-        unstable = self._physics(controls)
-        for i in range(self.num_envs):
+
+        def one(i: int) -> None:
             if self._done[i]:
                 obs, info = self.envs[i].reset()
                 self._results[i] = (obs, 0.0, False, False, info)
             else:
-                self._results[i] = self.envs[i].finish_step(unstable[i])
+                self._results[i] = self.envs[i].step(actions[i])
+
+        self._map(one)
         obs = np.stack([r[0] for r in self._results])
         rewards = np.array([r[1] for r in self._results], dtype=np.float64)
         terminated = np.array([r[2] for r in self._results], dtype=bool)
@@ -93,18 +93,6 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         for i, r in enumerate(self._results):
             infos = self._add_info(infos, r[4], i)
         return obs, rewards, terminated, truncated, infos
-
-    def _physics(self, controls: dict[int, tuple[float, float]]) -> dict[int, bool]:
-        """Step the physics of the worlds in ``controls``: one chunk per thread, the calling
-        thread taking the first, so a vector step costs one hand-off per extra thread."""
-        def run(chunk: list[int]) -> list[tuple[int, bool]]:
-            return [(i, self.envs[i].sim.step(*controls[i])) for i in chunk if i in controls]
-
-        futures = [self._pool.submit(run, c) for c in self._chunks[1:]] if self._pool else []
-        done = run(self._chunks[0])
-        for f in futures:
-            done += f.result()
-        return dict(done)
 
     def render(self):
         return tuple(env.render() for env in self.envs)
