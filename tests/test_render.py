@@ -1,0 +1,228 @@
+"""mjcov-render: the MP4 and PNG it writes, the trail and rollout bookkeeping, and its
+one-line errors on bad input. Rendering needs OpenGL (MUJOCO_GL=egl through Mesa): when
+no context can be made these tests fail, with the reason, rather than skip."""
+
+import dataclasses
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import imageio
+import numpy as np
+import pytest
+import torch
+
+import mjcov
+from mjcov import checkpoint
+from mjcov.agent import Actor, TD3Config
+from mjcov.config import EnvConfig, WorldConfig
+from mjcov.render import RenderError, TopDownRenderer, require_gl, simplify_path
+from mjcov.rollout import RandomPolicy, load_checkpoint_policy, make_env, rollout
+
+W, H, STEPS = 160, 120, 40
+DRIVE = (0.9, 0.6)
+"""Wheel torques of the test checkpoint's actor: a wide arc, so coverage shows behind it."""
+
+
+def _blue_share(frame: np.ndarray) -> float:
+    """Share of pixels in the covered colour (blue well above red; nothing else is)."""
+    f = frame.astype(np.int16)
+    return float(((f[..., 2] - f[..., 0]) > 80).mean())
+
+
+def _decode(path: Path) -> list[np.ndarray]:
+    """Every frame of a video (not list(reader): its len() is inf, list() then fails)."""
+    with imageio.get_reader(path, format="FFMPEG") as reader:
+        return [frame for frame in reader]
+
+
+def _cli(*args: str, cwd: Path, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mjcov.cli.render", *args], cwd=cwd,
+                          env={**os.environ, "MUJOCO_GL": "egl", **env}, capture_output=True,
+                          text=True, timeout=120)
+
+
+def _write_checkpoint(path: Path, grid_size: int = 20) -> Path:
+    """A real mjcov checkpoint (the trainer's format) whose actor always outputs DRIVE."""
+    env_kwargs = EnvConfig(world=WorldConfig(grid_size=grid_size)).to_kwargs()
+    env = gym.make(mjcov.ENV_ID, **env_kwargs)
+    layout = {k: (a, b, list(s)) for k, (a, b, s) in env.unwrapped.obs_layout.items()}
+    obs_dim = env.observation_space.shape[0]
+    env.close()
+    td3 = TD3Config(hidden_sizes=(8,))
+    actor = Actor(obs_dim, 2, td3.hidden_sizes)
+    with torch.no_grad():
+        actor.head.weight.zero_()
+        actor.head.bias.copy_(torch.atanh(torch.tensor(DRIVE)))
+    return checkpoint.save(path, {
+        "mjcov_version": mjcov.__version__, "env_id": mjcov.ENV_ID, "env_kwargs": env_kwargs,
+        "obs_dim": obs_dim, "act_dim": 2, "obs_layout": layout,
+        "td3_config": dataclasses.asdict(td3), "networks": {"actor": actor.state_dict()},
+        "optimisers": {}, "counters": {}, "rng": {}})
+
+
+@pytest.fixture(scope="module", autouse=True)
+def gl():
+    """Fail (not skip) every test here when no OpenGL context can be made."""
+    try:
+        require_gl()
+        env = gym.make(mjcov.ENV_ID, grid_size=10)
+        env.reset(seed=0)
+        TopDownRenderer(env.unwrapped.model, 32, 32).close()
+        env.close()
+    except RenderError as exc:
+        pytest.fail(f"offscreen rendering is unavailable: {exc}")
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory):
+    """One checkpoint render (MP4 + PNG) shared by the output tests."""
+    tmp = tmp_path_factory.mktemp("video")
+    ckpt = _write_checkpoint(tmp / "drive.pt")
+    res = _cli("--checkpoint", str(ckpt), "--out", "v.mp4", "--png", "v.png", "--seed", "1",
+               "--max-steps", str(STEPS), "--width", str(W), "--height", str(H), cwd=tmp)
+    assert res.returncode == 0, res.stderr
+    frames = _decode(tmp / "v.mp4")
+    return tmp, frames, res
+
+
+def test_mp4_decodes_with_the_expected_frames(video):
+    tmp, frames, res = video
+    assert len(frames) == STEPS + 1  # the reset state and one per step
+    assert frames[0].shape == (H, W, 3)
+    assert "wrote v.mp4 and v.png: 41 frames" in res.stdout
+    assert not [p.name for p in tmp.iterdir() if p.name.startswith(".")]  # no temp files
+
+
+def test_frames_change_and_the_covered_colour_grows(video):
+    _, frames, _ = video
+    stack = np.stack(frames).astype(np.int16)
+    assert np.abs(stack - stack[0]).max(axis=(1, 2, 3))[1:].min() > 0  # every frame differs
+    shares = [_blue_share(f) for f in frames]
+    assert shares[-1] > 3 * shares[0] and shares[-1] > 0.01, shares
+    assert min(np.diff(shares)) > -0.002, shares  # grows, up to compression noise
+
+
+def test_png_is_the_last_frame(video):
+    tmp, frames, _ = video
+    png = imageio.v3.imread(tmp / "v.png")
+    assert png.shape == (H, W, 3)
+    assert np.abs(png.astype(int) - frames[-1]).mean() < 6  # equal up to H.264 loss
+
+
+def test_random_policy_several_episodes_and_follow_camera(tmp_path):
+    res = _cli("--policy", "random", "--episodes", "2", "--max-steps", "10", "--camera", "follow",
+               "--width", "96", "--height", "64", "--grid-size", "12", "--out", "r.mp4",
+               cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert len(_decode(tmp_path / "r.mp4")) == 22
+
+
+def test_checkpoint_sets_the_env_and_grid_size_overrides(tmp_path):
+    policy = load_checkpoint_policy(_write_checkpoint(tmp_path / "c.pt", grid_size=14))
+    for override, expected in ((None, 14), (18, 18)):
+        env = make_env(policy, override)
+        assert env.unwrapped.config.world.grid_size == expected
+        env.close()
+    np.testing.assert_allclose(policy.act(np.zeros(policy.actor.obs_layer.weight.shape[0],
+                                                   np.float32), {}), DRIVE, rtol=1e-5)
+
+
+def test_rollout_records_every_covered_cell_once():
+    env = gym.make(mjcov.ENV_ID, grid_size=20)
+    traj = rollout(env, RandomPolicy(1), seed=4, max_steps=80)
+    grid = env.unwrapped.grid.covered_grid()
+    assert len(traj) == 81 and traj.steps[-1] == 80
+    assert np.array_equal(traj.covered_grid(), grid)
+    assert len(set(traj.cells.tolist())) == len(traj.cells) == grid.sum()
+    assert np.all(np.diff(traj.coverage) >= 0) and np.all(np.diff(traj.path_length) >= 0)
+    env.close()
+
+
+def test_trail_simplification_stays_within_tolerance():
+    rng = np.random.default_rng(0)
+    xy = np.cumsum(rng.normal(0, 0.03, (500, 2)), axis=0)
+    tol = 0.01
+    kept = simplify_path(xy, tol)
+    assert kept[0] == 0 and kept[-1] == len(xy) - 1 and np.all(np.diff(kept) > 0)
+    for t in range(len(xy)):  # causal: last kept point <= t, chord to t covers what it skips
+        a = kept[np.searchsorted(kept, t, side="right") - 1]
+        seg, run = xy[t] - xy[a], xy[a + 1:t] - xy[a]
+        if len(run):
+            u = np.clip(run @ seg / max(seg @ seg, 1e-18), 0, 1)
+            assert np.linalg.norm(run - u[:, None] * seg, axis=1).max() <= tol + 1e-9
+
+
+def test_cached_trail_draws_like_a_fresh_one():
+    env = gym.make(mjcov.ENV_ID, grid_size=20)
+    traj = rollout(env, RandomPolicy(2), seed=5, max_steps=60)
+    env.close()
+    import mujoco
+
+    model, xy = traj.model, traj.positions
+    data = mujoco.MjData(model)
+    data.qpos[:] = traj.qpos[-1]
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
+    incremental = TopDownRenderer(model, W, H)
+    for t in range(1, len(xy)):  # grows frame by frame, reusing its segments
+        frame = incremental.draw(data, path=xy[:t + 1], start=xy[0], end=xy[t])
+    fresh = TopDownRenderer(model, W, H)
+    assert np.array_equal(frame, fresh.draw(data, path=xy, start=xy[0], end=xy[-1]))
+    incremental.close()
+    fresh.close()
+
+
+def _bad_inputs(tmp: Path) -> dict[str, list[str]]:
+    (tmp / "empty.pt").write_bytes(b"")
+    (tmp / "corrupt.pt").write_bytes(b"PK\x03\x04 this is not a torch file" * 10)
+    torch.save({"state_dict": {"w": torch.zeros(3)}}, tmp / "foreign.pt")
+    (tmp / "adir.mp4").mkdir()
+    small = ["--width", "64", "--height", "48", "--max-steps", "3"]
+    return {
+        "missing checkpoint": ["--checkpoint", "nope.pt"],
+        "empty checkpoint": ["--checkpoint", "empty.pt"],
+        "corrupt checkpoint": ["--checkpoint", "corrupt.pt"],
+        "foreign checkpoint": ["--checkpoint", "foreign.pt"],
+        "no such folder": ["--policy", "random", "--out", "no/such/dir/x.mp4", *small],
+        "output is a folder": ["--policy", "random", "--out", "adir.mp4", *small],
+        "png in no such folder": ["--policy", "random", "--png", "no/such/x.png", *small],
+        "width 0": ["--policy", "random", "--width", "0"],
+        "width 100000": ["--policy", "random", "--width", "100000"],
+        "odd height": ["--policy", "random", "--height", "121"],
+        "not an mp4": ["--policy", "random", "--out", "x.avi"],
+        "unknown policy": ["--policy", "nope", *small],
+        "no policy": [*small],
+        "bad camera": ["--policy", "random", "--camera", "side"],
+        "grid size": ["--policy", "random", "--grid-size", "3"],
+    }
+
+
+def test_bad_inputs_give_one_line_errors_and_no_output(tmp_path):
+    for name, args in _bad_inputs(tmp_path).items():
+        before = set(tmp_path.rglob("*"))
+        res = _cli(*args, cwd=tmp_path)
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2, (name, res.stderr)
+        assert len(lines) == 1 and lines[0].startswith("mjcov-render: error: "), (name, res.stderr)
+        assert "Traceback" not in res.stderr + res.stdout, name
+        assert set(tmp_path.rglob("*")) == before, name  # nothing written, no temp files
+        assert not (tmp_path / "coverage.mp4").exists(), name
+
+
+def test_no_gl_context_is_one_clear_line(tmp_path):
+    res = _cli("--policy", "random", "--max-steps", "2", cwd=tmp_path, MUJOCO_GL="bogus")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    line, = res.stderr.strip().splitlines()
+    assert "OpenGL" in line and "MUJOCO_GL=bogus" in line and "MUJOCO_GL=egl" in line
+    assert not list(tmp_path.iterdir())
+
+
+def test_render_sizes_are_checked():
+    env = gym.make(mjcov.ENV_ID, grid_size=10)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="out of range"):
+        TopDownRenderer(env.unwrapped.model, 0, 48)
+    env.close()
