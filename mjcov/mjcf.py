@@ -19,8 +19,10 @@ from mjcov.worldgen import Layout
 
 FLOOR_RGB = (0.78, 0.78, 0.74)
 """Floor colour where nothing is covered yet."""
-OBSTACLE_RGBA = (0.35, 0.38, 0.45, 1.0)
+OBSTACLE_RGBA = (0.36, 0.34, 0.32, 1.0)
 """Colour of walls and boxes."""
+OBSTACLE_EMISSION = 0.6
+"""Self-lighting of walls and boxes, so that their tops read clearly from above."""
 PITCH_DOWN = [math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0]
 """Quaternion of a pi/2 rotation about y: turns a site's +z onto the body's +x."""
 CAMERA_FOVY = 45.0
@@ -91,7 +93,8 @@ def add_ring(robot: mujoco.MjSpec, num_rangefinders: int, max_range: float) -> N
 
 def _add_box(body: mujoco.MjsBody, name: str, pos: list[float], half: list[float]) -> None:
     body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=half,
-                  rgba=OBSTACLE_RGBA, group=names.OBSTACLE_GROUP, contype=2, conaffinity=2)
+                  material=names.OBSTACLE_MATERIAL, group=names.OBSTACLE_GROUP,
+                  contype=2, conaffinity=2)
 
 
 def world_spec(layout: Layout) -> mujoco.MjSpec:
@@ -107,6 +110,8 @@ def world_spec(layout: Layout) -> mujoco.MjSpec:
                      rgb1=FLOOR_RGB, rgb2=FLOOR_RGB)
     mat = spec.add_material(name=names.FLOOR_MATERIAL, texrepeat=[1, 1], texuniform=False)
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = names.FLOOR_TEXTURE
+    spec.add_material(name=names.OBSTACLE_MATERIAL, rgba=OBSTACLE_RGBA, emission=OBSTACLE_EMISSION,
+                      specular=0.0)
     world = spec.worldbody
     world.add_geom(name=names.FLOOR_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE,
                    pos=[side / 2, side / 2, 0], size=[side / 2, side / 2, 0.05],

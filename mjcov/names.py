@@ -41,6 +41,7 @@ BOX_GEOM = "box_{i:04d}"
 TOP_CAMERA = "top"
 FLOOR_TEXTURE = "coverage"
 FLOOR_MATERIAL = "coverage"
+OBSTACLE_MATERIAL = "obstacle"
 
 # Geom groups: rays filter on them (mj_multiRay's geomgroup mask).
 FLOOR_GROUP = 0

@@ -1,0 +1,146 @@
+"""Episode records -> the paper's Table 1 (and more) as markdown, and figures.
+
+Means with a 95% interval (Student's t over the episodes). Known-map planners are
+labelled as such in every table: they see the true map, the others do not.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+RESULTS_MD = "results.md"
+COVERAGE_PLOT = "coverage_vs_length.png"
+PATHS_PLOT = "paths.png"
+T975 = [12.71, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+        2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
+"""Student's t 0.975 quantiles for 1..30 degrees of freedom (1.96 beyond)."""
+COLUMNS = [("path_length_m", "Total length (m)", 1), ("planning_time_s", "Running time (s)", 3),
+           ("coverage", "Coverage rate (%)", 1), ("overlap", "Overlap", 2),
+           ("t90_steps", "T90 (steps)", 0), ("t99_steps", "T99 (steps)", 0),
+           ("collisions", "Collisions", 2), ("length_ratio", "Length / bound", 2)]
+"""(record key, column title, decimals) of the results table."""
+
+
+def mean_ci(values: list[float]) -> tuple[float, float]:
+    """Mean and half-width of its 95% interval (0 for a single value)."""
+    n = len(values)
+    if n == 0:
+        return math.nan, math.nan
+    m = statistics.fmean(values)
+    if n == 1:
+        return m, 0.0
+    t = T975[n - 2] if n - 1 <= len(T975) else 1.96
+    return m, t * statistics.stdev(values) / math.sqrt(n)
+
+
+def group(records: list[dict[str, Any]]) -> dict[tuple[int, str], list[dict[str, Any]]]:
+    """Records by (grid_size, policy), in first-seen policy order."""
+    out: dict[tuple[int, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in records:
+        out[(r["grid_size"], r["policy"])].append(r)
+    return dict(sorted(out.items(), key=lambda kv: kv[0][0]))
+
+
+def _cell(rows: list[dict[str, Any]], key: str, decimals: int) -> str:
+    vals = [r[key] for r in rows if r[key] is not None]
+    if not vals:
+        return "not reached"
+    scale = 100.0 if key == "coverage" else 1.0
+    m, h = mean_ci([v * scale for v in vals])
+    missing = len(rows) - len(vals)
+    text = f"{m:.{decimals}f} ± {h:.{decimals}f}"
+    return text + (f" ({missing} not reached)" if missing else "")
+
+
+def results_markdown(records: list[dict[str, Any]], cell_size: float) -> str:
+    """One table per grid size: the paper's three columns, then ours."""
+    lines = ["# Evaluation results", ""]
+    for grid in sorted({r["grid_size"] for r in records}):
+        rows = {p: rs for (g, p), rs in group(records).items() if g == grid}
+        n = max(len(rs) for rs in rows.values())
+        bound = statistics.fmean(r["lower_bound_m"] for rs in rows.values() for r in rs)
+        lines += [f"## Grid {grid} x {grid} ({grid * cell_size:g} m), {n} maps", "",
+                  f"Lower bound on the path: reachable free area / footprint width "
+                  f"(0.30 m), mean {bound:.1f} m; cell size {cell_size} m. Mean ± 95% interval.",
+                  "", "| Approach | Map | " + " | ".join(t for _, t, _ in COLUMNS) + " |",
+                  "|---|---|" + "---|" * len(COLUMNS)]
+        for policy, rs in rows.items():
+            known = "known" if rs[0]["known_map"] else "sensed"
+            cells = [_cell(rs, k, d) for k, _, d in COLUMNS]
+            lines.append(f"| {policy} | {known} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot_coverage_vs_length(records: list[dict[str, Any]], path: Path) -> None:
+    """Mean coverage against path length, one line per policy, one panel per grid size."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grids = sorted({r["grid_size"] for r in records})
+    fig, axes = plt.subplots(1, len(grids), figsize=(6 * len(grids), 4.5), squeeze=False)
+    for ax, grid in zip(axes[0], grids):
+        for (g, policy), rs in group(records).items():
+            if g != grid:
+                continue
+            top = max(r["curve"][-1][2] for r in rs) or 1.0
+            xs = np.linspace(0, top, 100)
+            ys = [np.interp(xs, [p for _, _, p in r["curve"]], [c for _, c, _ in r["curve"]])
+                  for r in rs]
+            ax.plot(xs, 100 * np.mean(ys, axis=0), label=policy)
+        ax.set(title=f"grid {grid}", xlabel="path length (m)", ylabel="coverage (%)", ylim=(0, 101))
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
+    """Each policy's path on the same (first) map, with the start and end circles."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mjcov.env import CoverageEnv
+
+    with_path = [r for r in records if "path" in r]
+    if not with_path:
+        return
+    grid, seed = with_path[0]["grid_size"], with_path[0]["seed"]
+    shown = [r for r in with_path if r["grid_size"] == grid and r["seed"] == seed]
+    env = CoverageEnv(grid_size=grid)
+    env.reset(seed=seed)
+    side = env.config.world.arena_side
+    fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4.2), squeeze=False)
+    for ax, r in zip(axes[0], shown):
+        ax.imshow(env.layout.occupancy.T, origin="lower", extent=(0, side, 0, side), cmap="Greys")
+        xy = np.array(r["path"])
+        ax.plot(xy[:, 0], xy[:, 1], lw=0.8, color="tab:blue")
+        ax.plot(*xy[0], "o", color="black", ms=8)
+        ax.plot(*xy[-1], "o", color="red", ms=8)
+        ax.set(title=f"{r['policy']}: {100 * r['coverage']:.0f}%, {r['path_length_m']:.0f} m",
+               xlim=(0, side), ylim=(0, side), xticks=[], yticks=[])
+    fig.suptitle(f"grid {grid}, seed {seed}: start black, end red")
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_report(records: list[dict[str, Any]], out: Path, cell_size: float) -> list[Path]:
+    """results.md and both figures in ``out``."""
+    md = out / RESULTS_MD
+    md.write_text(results_markdown(records, cell_size))
+    plot_coverage_vs_length(records, out / COVERAGE_PLOT)
+    plot_paths(records, out / PATHS_PLOT)
+    return [md, out / COVERAGE_PLOT, out / PATHS_PLOT]
