@@ -1,0 +1,57 @@
+"""mjcov-eval: run policies on held-out maps and write results.json, results.md and plots."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mjcov.cli._args import add_config_args, build_config
+
+PROG = "mjcov-eval"
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG, description="Evaluate coverage policies on held-out maps (the paper's "
+        "Table 1 and more). Repeat --policy and --grid-size to compare several.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    from mjcov.evaluate import EvalConfig
+
+    add_config_args(p, EvalConfig, "evaluation")
+    for action in p._actions:  # --policy and --grid-size accumulate, one value per flag
+        if action.dest in ("policy", "grid_size"):
+            action.nargs, action.default = None, None
+            action.__class__ = argparse._AppendAction
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    from tqdm import tqdm
+
+    from mjcov.evaluate import RESULTS_JSON, EvalConfig, run_all, write_json
+    from mjcov.report import write_report
+    from mjcov.rollout import PolicyError
+
+    args.policy = args.policy or list(EvalConfig.policy)
+    args.grid_size = args.grid_size or list(EvalConfig.grid_size)
+    try:
+        cfg = build_config(EvalConfig, args)
+        out = Path(cfg.out)
+        out.mkdir(parents=True, exist_ok=True)
+        with tqdm(total=len(cfg.episodes()), desc="episodes", unit="ep") as bar:
+            records = run_all(cfg, bar)
+    except (ValueError, PolicyError, OSError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    write_json(records, out / RESULTS_JSON)
+    from mjcov.config import WorldConfig
+
+    paths = write_report(records, out, WorldConfig().cell_size)
+    print(f"{PROG}: {len(records)} episodes -> {out / RESULTS_JSON}, " + ", ".join(map(str, paths)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

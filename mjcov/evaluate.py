@@ -1,0 +1,191 @@
+"""Evaluate policies on held-out maps: episodes -> records -> results.json.
+
+Each episode runs one policy on one seeded world through MjCoverage-v0 and returns a
+flat record of the paper's Table 1 metrics and more (see EPISODE_FIELDS). Episodes run
+in parallel on local processes, or on a Ray cluster (``backend="ray"``, optional extra).
+Tables and plots are made from the records by mjcov.report.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from mjcov.config import check_range
+
+RESULTS_JSON = "results.json"
+"""File of the per-episode records in the output directory."""
+EPISODE_FIELDS = ("policy", "seed", "grid_size", "known_map", "coverage", "path_length_m",
+                  "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
+                  "t99_steps", "lower_bound_m", "length_ratio", "terminated")
+"""Keys of every episode record."""
+CURVE_POINTS = 60
+"""Points kept of each episode's coverage-against-path-length curve."""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What mjcov-eval runs."""
+
+    policy: tuple[str, ...] = ("random",)
+    """Policies: random, spiral, boustrophedon, greedy, aco, ga, oracle, td3:PATH, ddpg:PATH."""
+    seeds: str = "1000-1009"
+    """World seeds, as a range 'A-B' (inclusive) or a comma list; below 2**31 (held out)."""
+    grid_size: tuple[int, ...] = (40,)
+    """Grid sizes to evaluate at."""
+    out: str = "runs/eval"
+    """Output directory for results.json, results.md and the plots."""
+    workers: int = 2
+    """Local worker processes."""
+    backend: Literal["local", "ray"] = "local"
+    """Where episodes run: local processes, or a Ray cluster."""
+    address: str | None = None
+    """Ray cluster address (None starts or joins a local Ray instance)."""
+    max_steps: int | None = None
+    """Cap on env steps per episode (None: the env's own time limit)."""
+
+    def __post_init__(self) -> None:
+        check_range("workers", self.workers, 1, 256, integer=True)
+        if self.max_steps is not None:
+            check_range("max_steps", self.max_steps, 1, 10_000_000, integer=True)
+        for g in self.grid_size:
+            check_range("grid_size", g, 8, 500, integer=True)
+        parse_seeds(self.seeds)
+
+    def episodes(self) -> list[tuple[str, int, int]]:
+        """Every (policy, grid_size, seed) to run."""
+        return [(p, g, s) for p in self.policy for g in self.grid_size for s in parse_seeds(self.seeds)]
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'1000-1099' or '1,5,9' -> seeds; ValueError naming the bad text."""
+    try:
+        if "-" in text.strip("-"):
+            a, b = (int(x) for x in text.split("-"))
+            seeds = list(range(a, b + 1))
+        else:
+            seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise ValueError(f"seeds={text!r}: expected a range 'A-B' or a list '1,2,3'") from None
+    if not seeds or min(seeds) < 0 or max(seeds) >= 2**31:
+        raise ValueError(f"seeds={text!r}: need at least one seed in [0, 2**31) (held out)")
+    return seeds
+
+
+def make_policy(spec: str, seed: int):
+    """(label, policy) for a spec: a planner or 'random' by name, or 'td3:PATH'/'ddpg:PATH'."""
+    from mjcov.rollout import load_policy
+
+    label, _, path = spec.partition(":")
+    if path and label in ("td3", "ddpg"):
+        return label, load_policy(path, seed=seed)
+    return spec, load_policy(spec, seed=seed)
+
+
+def first_step(curve: list[tuple[int, float]], level: float) -> int | None:
+    """The first step at which coverage reached ``level``, or None."""
+    return next((s for s, c in curve if c >= level), None)
+
+
+def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = None,
+                env_kwargs: dict[str, Any] | None = None, keep_path: bool = False) -> dict[str, Any]:
+    """One episode of one policy on one world: the record, a coverage curve and, with
+    ``keep_path``, the robot's positions (for the path figure)."""
+    from mjcov.env import CoverageEnv
+
+    label, policy = make_policy(spec, seed)
+    kwargs = dict(getattr(policy, "env_kwargs", {}) or {}) | (env_kwargs or {})
+    kwargs["grid_size"] = grid_size
+    env = CoverageEnv(**kwargs)
+    obs, info = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset(env)
+    limit = min(max_steps or info["max_episode_steps"], info["max_episode_steps"])
+    curve, thinking, terminated = [(0, info["coverage"], 0.0)], 0.0, False
+    path = [env.sim.pose()[:2]]
+    for _ in range(limit):
+        t = time.perf_counter()
+        action = policy.act(obs, info)
+        thinking += time.perf_counter() - t
+        obs, _, terminated, truncated, info = env.step(action)
+        curve.append((info["steps"], info["coverage"], info["path_length"]))
+        if keep_path:
+            path.append(env.sim.pose()[:2])
+        if terminated or truncated:
+            break
+    env.close()
+    lower = env.layout.reachable_area / (2.0 * env.robot.radius)
+    steps_cov = [(s, c) for s, c, _ in curve]
+    keep = curve[:: max(1, len(curve) // CURVE_POINTS)] + [curve[-1]]
+    extra = {"path": [[round(x, 3), round(y, 3)] for x, y in path]} if keep_path else {}
+    return extra | {"policy": label, "seed": seed, "grid_size": grid_size,
+            "known_map": bool(getattr(getattr(policy, "planner", None), "known_map", False)),
+            "coverage": info["coverage"], "path_length_m": info["path_length"],
+            "planning_time_s": thinking, "steps": info["steps"], "overlap": info["overlap"],
+            "collisions": info["collisions"], "t90_steps": first_step(steps_cov, 0.90),
+            "t99_steps": first_step(steps_cov, 0.99), "lower_bound_m": lower,
+            "length_ratio": info["path_length"] / lower if lower > 0 else math.nan,
+            "terminated": bool(terminated),
+            "curve": [[s, round(c, 5), round(p, 4)] for s, c, p in keep]}
+
+
+def _run(job: tuple[str, int, int, int | None, bool]) -> dict[str, Any]:
+    spec, grid, seed, max_steps, keep_path = job
+    return run_episode(spec, grid, seed, max_steps, keep_path=keep_path)
+
+
+def run_all(cfg: EvalConfig, progress=None) -> list[dict[str, Any]]:
+    """Run every episode of ``cfg``; ``progress`` (tqdm-like) is advanced per episode.
+
+    The first seed's episodes keep their path, for the shared-map figure."""
+    first = parse_seeds(cfg.seeds)[0]
+    jobs = [(p, g, s, cfg.max_steps, s == first) for p, g, s in cfg.episodes()]
+    for spec in cfg.policy:  # fail fast, in this process, on a bad policy
+        make_policy(spec, 0)
+    if cfg.backend == "ray":
+        return _run_ray(jobs, cfg.address, progress)
+    records = []
+    if cfg.workers == 1:
+        for job in jobs:
+            records.append(_run(job))
+            progress and progress.update(1)
+        return records
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(cfg.workers) as pool:
+        for rec in pool.imap_unordered(_run, jobs):
+            records.append(rec)
+            progress and progress.update(1)
+    return sorted(records, key=lambda r: (r["policy"], r["grid_size"], r["seed"]))
+
+
+def _run_ray(jobs: list, address: str | None, progress) -> list[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("backend='ray' needs Ray: pip install 'mjcov[ray]'") from None
+    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    remote = ray.remote(_run)
+    pending = [remote.remote(job) for job in jobs]
+    records = []
+    while pending:
+        done, pending = ray.wait(pending)
+        records += ray.get(done)
+        progress and progress.update(len(done))
+    return sorted(records, key=lambda r: (r["policy"], r["grid_size"], r["seed"]))
+
+
+def write_json(records: list[dict[str, Any]], path: Path) -> Path:
+    """Write the records atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(records, f, indent=1)
+    os.replace(tmp, path)
+    return path

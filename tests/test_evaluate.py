@@ -1,0 +1,79 @@
+"""mjcov-eval: seeds, intervals, records, tables, the CLI, and the Ray backend."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
+from mjcov.report import mean_ci, results_markdown
+
+
+def test_parse_seeds():
+    assert parse_seeds("1000-1003") == [1000, 1001, 1002, 1003]
+    assert parse_seeds("5,7") == [5, 7]
+    for bad in ("x-3", "", "3-1", str(2**31)):
+        with pytest.raises(ValueError, match="seeds"):
+            parse_seeds(bad)
+
+
+def test_mean_ci_hand_computed():
+    m, h = mean_ci([1.0, 2.0, 3.0])
+    assert m == 2.0 and h == pytest.approx(4.303 * 1.0 / 3**0.5)
+    assert mean_ci([5.0]) == (5.0, 0.0)
+
+
+def test_episode_record_fields_and_values():
+    rec = run_episode("random", 40, 1000, max_steps=30)
+    assert set(EPISODE_FIELDS) <= set(rec)
+    assert rec["steps"] == 30 and rec["policy"] == "random" and not rec["known_map"]
+    assert rec["length_ratio"] == pytest.approx(rec["path_length_m"] / rec["lower_bound_m"])
+    assert rec["lower_bound_m"] > 20 and rec["t99_steps"] is None
+    assert 0.0 < rec["coverage"] < 0.2
+
+
+def test_known_map_planner_is_labelled():
+    rec = run_episode("oracle", 40, 1000, max_steps=20)
+    assert rec["known_map"] and rec["planning_time_s"] > 0
+
+
+def test_results_table_layout():
+    recs = [run_episode("random", 40, s, max_steps=10) for s in (1, 2)]
+    md = results_markdown(recs, 0.1)
+    assert "| random | sensed |" in md and "Total length (m)" in md and "2 maps" in md
+    assert "Lower bound" in md
+
+
+def test_cli_writes_results_and_plots(tmp_path):
+    out = tmp_path / "ev"
+    r = subprocess.run([sys.executable, "-m", "mjcov.cli.eval", "--policy", "random",
+                        "--policy", "greedy", "--seeds", "1000-1001", "--max-steps", "40",
+                        "--workers", "2", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    records = json.loads((out / "results.json").read_text())
+    assert len(records) == 4 and {x["policy"] for x in records} == {"random", "greedy"}
+    for name in ("results.md", "coverage_vs_length.png", "paths.png"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_cli_bad_policy_is_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "mjcov.cli.eval", "--policy", "nonsense",
+                        "--out", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("mjcov-eval: error: unknown policy")
+
+
+def test_ray_backend_matches_local():
+    import ray  # the optional 'ray' extra, part of the 'test' extra so this always runs
+
+    cfg = EvalConfig(policy=("random",), seeds="1000-1001", max_steps=15, workers=1)
+    local = run_all(cfg)
+    ray.init(num_cpus=2, include_dashboard=False, ignore_reinit_error=True)
+    try:
+        remote = run_all(EvalConfig(policy=("random",), seeds="1000-1001", max_steps=15,
+                                    backend="ray"))
+    finally:
+        ray.shutdown()
+    for a, b in zip(local, remote):
+        assert a["coverage"] == b["coverage"] and a["path_length_m"] == b["path_length_m"]
