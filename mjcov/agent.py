@@ -9,13 +9,12 @@ from __future__ import annotations
 import contextlib
 import copy
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import torch
 from torch import nn
-from torch.nn import functional as F
 
 from mjcov.config import check_range
 
@@ -50,6 +49,10 @@ class TD3Config:
     """The actor's last layer starts in U(-s, s), so tanh starts far from saturation."""
     preact_penalty: float = 1e-3
     """Weight of mean(pre-tanh action^2) in the actor loss: pulls a saturated actor back."""
+    obs_matmul: Literal["auto", "float32", "bfloat16"] = "auto"
+    """Precision of the big observation-side matmuls (first layers); all else, the weights
+    and Adam stay float32. auto: bfloat16 for observations of 256+ dims where the chip has
+    bf16 matrix units (x86 AMX, CUDA with bf16), else float32."""
 
     def __post_init__(self) -> None:
         if self.algo not in ("td3", "ddpg"):
@@ -69,6 +72,9 @@ class TD3Config:
         check_range("exploration_noise", self.exploration_noise, 0.0, 10.0)
         check_range("actor_init_scale", self.actor_init_scale, 0.0, 10.0)
         check_range("preact_penalty", self.preact_penalty, 0.0, 1e3)
+        if self.obs_matmul not in ("auto", "float32", "bfloat16"):
+            raise ValueError(f"obs_matmul={self.obs_matmul!r} must be one of: "
+                             "auto, float32, bfloat16")
 
     @property
     def num_critics(self) -> int:
@@ -86,14 +92,69 @@ class TD3Config:
         return self.policy_delay if self.algo == "td3" else 1
 
 
+BF16_MIN_OBS_DIM = 256
+"""auto picks bfloat16 only from this observation size on: below it the casts cost more
+than the matrix units save (measured crossover here: about 128 dims)."""
+
+
+def obs_dtype(cfg: TD3Config, device: torch.device | str, obs_dim: int) -> torch.dtype:
+    """The dtype of the observation-side matmuls that ``cfg.obs_matmul`` asks for here."""
+    if cfg.obs_matmul != "auto":
+        return getattr(torch, cfg.obs_matmul)
+    if obs_dim < BF16_MIN_OBS_DIM:
+        return torch.float32
+    if torch.device(device).type == "cuda":
+        return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float32
+    amx = getattr(torch.cpu, "_is_amx_tile_supported", lambda: False)
+    return torch.bfloat16 if amx() else torch.float32
+
+
+BF16_MIN_ROWS = 32
+"""Smallest batch for which the input layers use bfloat16 (when that is asked for)."""
+
+
+class InputLayer(nn.Module):
+    """An input layer x @ W (+ b), W stored (in, out), computed in ``dtype``.
+
+    With bfloat16 the matmul runs on the chip's matrix units (x86 AMX: about 5x float32
+    here); the weights stay float32 (the optimiser's master copy), the output is float32
+    and autograd casts the gradient back. ``cols`` keeps only the first output columns.
+    Batches under BF16_MIN_ROWS (acting on one observation) run in float32: casting the
+    weights would cost more than the matmul.
+    """
+
+    def __init__(self, fan_in: int, fan_out: int, bound: float, bias: bool = True,
+                 dtype: torch.dtype = torch.float32) -> None:
+        super().__init__()
+        self.dtype = dtype
+        self.weight = nn.Parameter(torch.empty(fan_in, fan_out).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(fan_out).uniform_(-bound, bound)) if bias else None
+
+    def forward(self, x: torch.Tensor, cols: int | None = None) -> torch.Tensor:
+        w, b = self.weight, self.bias
+        if cols is not None and cols != w.shape[1]:
+            w, b = w[:, :cols], None if b is None else b[:cols]
+        if self.dtype == torch.float32 or x.shape[0] < BF16_MIN_ROWS:
+            x = x.float()
+            return x @ w if b is None else torch.addmm(b, x, w)
+        out = (x.to(self.dtype) @ w.to(self.dtype)).float()
+        return out if b is None else out + b
+
+
+def _rows(p: torch.Tensor, rows: int) -> torch.Tensor:
+    """The first ``rows`` rows of p; p itself when that is all of it (no slice backward)."""
+    return p if rows == p.shape[0] else p[:rows]
+
+
 class Actor(nn.Module):
     """Deterministic policy: obs -> ReLU MLP -> tanh -> action in [-1, 1]^act_dim."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...],
-                 init_scale: float = 3e-3) -> None:
+                 init_scale: float = 3e-3, dtype: torch.dtype = torch.float32) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
-        for fan_in, fan_out in zip((obs_dim, *hidden), hidden):
+        self.obs_layer = InputLayer(obs_dim, hidden[0], 1.0 / math.sqrt(obs_dim), dtype=dtype)
+        layers: list[nn.Module] = [nn.ReLU()]
+        for fan_in, fan_out in zip(hidden, hidden[1:]):
             layers += [nn.Linear(fan_in, fan_out), nn.ReLU()]
         self.body = nn.Sequential(*layers)
         self.head = nn.Linear(hidden[-1], act_dim)
@@ -102,7 +163,7 @@ class Actor(nn.Module):
 
     def preact(self, obs: torch.Tensor) -> torch.Tensor:
         """The action before tanh (watched for saturation, penalised by preact_penalty)."""
-        return self.head(self.body(obs))
+        return self.head(self.body(self.obs_layer(obs)))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.preact(obs))
@@ -116,28 +177,30 @@ class Critics(nn.Module):
     layers are one ``torch.baddbmm`` each. ``forward`` returns Q of shape (heads, batch).
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], num: int) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], num: int,
+                 dtype: torch.dtype = torch.float32) -> None:
         super().__init__()
         self.num, self.width = num, hidden[0]
         bound = 1.0 / math.sqrt(obs_dim + act_dim)  # nn.Linear's default init
-        self.w_obs = nn.Parameter(torch.empty(num * hidden[0], obs_dim).uniform_(-bound, bound))
-        self.w_act = nn.Parameter(torch.empty(num * hidden[0], act_dim).uniform_(-bound, bound))
-        self.b_in = nn.Parameter(torch.empty(num * hidden[0]).uniform_(-bound, bound))
+        self.obs_layer = InputLayer(obs_dim, num * hidden[0], bound, bias=False, dtype=dtype)
+        self.act_layer = InputLayer(act_dim, num * hidden[0], bound)
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
         for fan_in, fan_out in zip(hidden, (*hidden[1:], 1)):
             bound = 1.0 / math.sqrt(fan_in)
-            self.weights.append(nn.Parameter(torch.empty(num, fan_in, fan_out).uniform_(-bound, bound)))
+            w = torch.empty(num, fan_in, fan_out).uniform_(-bound, bound)
+            self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(torch.empty(num, 1, fan_out).uniform_(-bound, bound)))
 
-    def forward(self, obs: torch.Tensor, action: torch.Tensor, heads: int | None = None) -> torch.Tensor:
+    def forward(self, obs: torch.Tensor, action: torch.Tensor,
+                heads: int | None = None) -> torch.Tensor:
         """Q values of the first ``heads`` critics (all by default), shape (heads, batch)."""
         k = self.num if heads is None else heads
         rows = k * self.width
-        x = F.linear(obs, self.w_obs[:rows]) + F.linear(action, self.w_act[:rows], self.b_in[:rows])
+        x = self.obs_layer(obs, rows) + self.act_layer(action, rows)
         x = x.relu().view(-1, k, self.width).transpose(0, 1)  # (heads, batch, width)
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            x = torch.baddbmm(b[:k], x, w[:k])
+            x = torch.baddbmm(_rows(b, k), x, _rows(w, k))
             if i < len(self.weights) - 1:
                 x = x.relu()
         return x.squeeze(-1)
@@ -171,12 +234,20 @@ class Batch(NamedTuple):
     terminated: torch.Tensor
 
 
+def to_batch(arrays: Sequence[Any], device: torch.device | str, dtype: torch.dtype) -> Batch:
+    """Replay arrays (obs, action, reward, next_obs, terminated) as tensors on ``device``;
+    the observations are cast once here to the obs-matmul dtype (not once per layer)."""
+    obs, action, reward, next_obs, terminated = (torch.from_numpy(a).to(device, non_blocking=True)
+                                                 for a in arrays)
+    return Batch(obs.to(dtype), action, reward, next_obs.to(dtype), terminated)
+
+
 def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
                   device: torch.device | str = "cpu") -> Networks:
     """Fresh online networks and targets that start as exact copies."""
-    hidden = tuple(cfg.hidden_sizes)
-    actor = Actor(obs_dim, act_dim, hidden, cfg.actor_init_scale).to(device)
-    critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics).to(device)
+    hidden, dtype = tuple(cfg.hidden_sizes), obs_dtype(cfg, device, obs_dim)
+    actor = Actor(obs_dim, act_dim, hidden, cfg.actor_init_scale, dtype).to(device)
+    critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics, dtype).to(device)
     actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
     actor_target.requires_grad_(False)
     critic_target.requires_grad_(False)
@@ -190,7 +261,8 @@ def make_optimisers(nets: Networks, cfg: TD3Config) -> Optimisers:
 
 
 @torch.no_grad()
-def polyak_update(target: Iterable[torch.Tensor], online: Iterable[torch.Tensor], tau: float) -> None:
+def polyak_update(target: Iterable[torch.Tensor], online: Iterable[torch.Tensor],
+                  tau: float) -> None:
     """target <- target + tau * (online - target), in place, for each pair of tensors."""
     torch._foreach_lerp_(list(target), list(online), tau)
 

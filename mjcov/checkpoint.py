@@ -1,0 +1,162 @@
+"""Checkpoints: atomic writes, weights-only loads, one-line errors, compatibility checks.
+
+A checkpoint is data, never code: it is read with ``torch.load(weights_only=True)``, which
+accepts only tensors, dicts, lists, tuples and primitive values. The replay buffer, large,
+goes to a separate ``.npz`` (read with ``allow_pickle=False``) that the checkpoint names.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+import torch
+
+FORMAT = "mjcov-checkpoint"
+"""The marker every mjcov checkpoint carries under the key "format"."""
+FORMAT_VERSION = 1
+"""Bumped whenever the layout of a checkpoint changes incompatibly."""
+REQUIRED_KEYS = ("mjcov_version", "env_id", "env_kwargs", "obs_dim", "act_dim", "obs_layout",
+                 "td3_config", "networks", "optimisers", "counters", "rng")
+"""Keys every version-1 checkpoint holds besides the format marker and version."""
+SHAPE_FIELDS = ("algo", "hidden_sizes")
+"""TD3Config fields that decide the networks' shapes: they must match to resume."""
+
+
+class CheckpointError(Exception):
+    """A checkpoint that is missing, unreadable, foreign or does not fit; one-line message."""
+
+
+def _atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """Write via a temporary file in the same folder and os.replace: never a torn file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save(path: str | Path, payload: dict[str, Any]) -> Path:
+    """Atomically save ``payload`` (plain data and tensors), stamped with the format marker."""
+    path = Path(path)
+    stamped = {"format": FORMAT, "format_version": FORMAT_VERSION, **payload}
+    _atomic_write(path, lambda f: torch.save(stamped, f))
+    return path
+
+
+def save_replay(path: str | Path, state: dict[str, np.ndarray]) -> Path:
+    """Atomically save a replay buffer's state_dict as an uncompressed .npz."""
+    path = Path(path)
+    _atomic_write(path, lambda f: np.savez(f, **state))
+    return path
+
+
+def load_replay(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a replay .npz written by save_replay (no pickles allowed)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, ValueError, KeyError, EOFError) as e:
+        raise CheckpointError(f"{path}: unreadable replay buffer file ({_first_line(e)})") from None
+
+
+def _unpickler_reason(e: BaseException) -> tuple[bool, str]:
+    """(whether the file asked for Python objects, the useful line of torch's long error)."""
+    lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+    for line in lines:
+        if "global" in line.lower() or "unsupported class" in line.lower():
+            return True, line
+    marker = "WeightsUnpickler error:"
+    for i, line in enumerate(lines):
+        if marker in line:
+            after = line.split(marker, 1)[1].strip()
+            return False, after or (lines[i + 1] if i + 1 < len(lines) else "")
+    return False, _first_line(e)
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    return text[0] if text else type(e).__name__
+
+
+def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """Read and validate a checkpoint; any problem is a CheckpointError naming the path."""
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    if path.is_dir():
+        raise CheckpointError(f"{path}: is a directory, not a checkpoint file")
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"{path}: checkpoint file is empty (0 bytes)")
+    try:
+        with warnings.catch_warnings():  # e.g. "Detected pickle protocol 4": the error says it
+            warnings.simplefilter("ignore")
+            ckpt = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as e:  # torch raises many types for bad files: report them all alike
+        objects, reason = _unpickler_reason(e)
+        if objects:
+            raise CheckpointError(f"{path}: not an mjcov checkpoint (it holds Python objects, "
+                                  f"not plain data; refusing to load them: {reason})") from None
+        raise CheckpointError(f"{path}: corrupt or truncated checkpoint, or not one at all "
+                              f"({reason.split('. ')[0]})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not an mjcov checkpoint (no {FORMAT!r} format marker)")
+    if ckpt.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(f"{path}: checkpoint format version {ckpt.get('format_version')!r} "
+                              f"is not supported (this mjcov reads version {FORMAT_VERSION})")
+    missing = [k for k in REQUIRED_KEYS if k not in ckpt]
+    if missing:
+        raise CheckpointError(f"{path}: incomplete checkpoint (missing {', '.join(missing)})")
+    return ckpt
+
+
+def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
+                     env_kwargs: dict[str, Any], obs_dim: int, act_dim: int,
+                     td3_config: dict[str, Any]) -> None:
+    """Raise CheckpointError unless the checkpoint fits this env and these networks."""
+    if ckpt["env_id"] != env_id:
+        raise CheckpointError(f"{path}: incompatible checkpoint: trained on env "
+                              f"{ckpt['env_id']!r}, not {env_id!r}")
+    saved = ckpt["env_kwargs"]
+    for key in sorted(set(saved) | set(env_kwargs)):
+        if saved.get(key) != env_kwargs.get(key):
+            raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
+                                  f"{saved.get(key)!r} in the checkpoint, "
+                                  f"{env_kwargs.get(key)!r} here")
+    for name, want in (("obs_dim", obs_dim), ("act_dim", act_dim)):
+        have = ckpt[name]
+        if have != want:
+            raise CheckpointError(f"{path}: incompatible checkpoint: {name}={have} in the "
+                                  f"checkpoint, {want} for this env")
+    for key in SHAPE_FIELDS:
+        have, want = _plain(ckpt["td3_config"].get(key)), _plain(td3_config.get(key))
+        if have != want:
+            raise CheckpointError(f"{path}: incompatible checkpoint: {key}={have!r} in the "
+                                  f"checkpoint, {want!r} here")
+
+
+def _plain(value: Any) -> Any:
+    """Tuples as lists, so configs compare equal before and after a save."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+def load_state(module: torch.nn.Module | torch.optim.Optimizer, state: dict[str, Any],
+               path: str | Path, name: str) -> None:
+    """load_state_dict with any mismatch reported as a one-line CheckpointError."""
+    try:
+        module.load_state_dict(state)
+    except (RuntimeError, ValueError, KeyError) as e:
+        raise CheckpointError(f"{path}: incompatible checkpoint: cannot load {name} "
+                              f"({_first_line(e)})") from None

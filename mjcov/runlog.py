@@ -1,0 +1,112 @@
+"""A training run's folder: config.json, metrics.csv and curves.png (the paper's Fig. 3)."""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+CONFIG_FILE = "config.json"
+"""The run's configurations, as JSON."""
+METRICS_FILE = "metrics.csv"
+"""One row per evaluation."""
+CURVES_FILE = "curves.png"
+"""Coverage rate and path length against training steps."""
+RUNS_DIR = "runs"
+"""Where runs go when no output folder is given."""
+LEARNER_COLUMNS = ("q", "critic_loss", "preact_abs")
+"""The learner's state at the last update: mean Q, critic loss, mean |pre-tanh action|
+(a saturating actor shows as preact_abs growing past about 3)."""
+COLUMNS = ("step", "wall_time", "coverage", "path_length", "return", "overlap", "collisions",
+           *LEARNER_COLUMNS)
+"""metrics.csv columns: training step, seconds of training, per-eval means, learner state."""
+
+
+def default_run_dir(algo: str, root: str | Path = RUNS_DIR) -> Path:
+    """runs/<algo>-<timestamp>, with a numeric suffix if that folder already exists."""
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    path = Path(root) / f"{algo}-{stamp}"
+    n = 1
+    while path.exists():
+        n += 1
+        path = Path(root) / f"{algo}-{stamp}-{n}"
+    return path
+
+
+def write_config(run_dir: Path, configs: Mapping[str, Any]) -> Path:
+    """config.json: one JSON object per configuration (plain data)."""
+    path = run_dir / CONFIG_FILE
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(configs, indent=2, sort_keys=True, default=str) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+class MetricsLog:
+    """metrics.csv of a run; on resume, rows after the resumed step are dropped."""
+
+    def __init__(self, run_dir: Path, resume_step: int | None = None) -> None:
+        self.path = run_dir / METRICS_FILE
+        self.rows: list[dict[str, float]] = []
+        if resume_step is not None and self.path.exists():
+            self.rows = [r for r in read_metrics(self.path) if r["step"] <= resume_step]
+        self._rewrite()
+
+    def _rewrite(self) -> None:
+        with self.path.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=COLUMNS, restval="nan")
+            writer.writeheader()
+            writer.writerows(self.rows)
+
+    def append(self, row: Mapping[str, float]) -> None:
+        """Add one evaluation's row (missing columns are written as nan)."""
+        full = {c: float(row.get(c, math.nan)) for c in COLUMNS}
+        full["step"] = int(full["step"])
+        self.rows.append(full)
+        with self.path.open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=COLUMNS).writerow(full)
+
+
+def read_metrics(path: str | Path) -> list[dict[str, float]]:
+    """The rows of a metrics.csv, as floats (step as int)."""
+    with Path(path).open(newline="") as f:
+        rows = [{c: _number(r.get(c)) for c in COLUMNS} for r in csv.DictReader(f)]
+    for r in rows:
+        r["step"] = int(r["step"])
+    return rows
+
+
+def _number(text: str | None) -> float:
+    """A CSV cell as a float; empty or absent (a column added later) is nan."""
+    return float(text) if text not in (None, "") else math.nan
+
+
+def plot_curves(rows: list[Mapping[str, float]], path: str | Path, title: str = "") -> Path:
+    """Coverage rate (%) and path length (m) against training steps; return if no coverage."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = [r["step"] for r in rows]
+    has_coverage = any(math.isfinite(r["coverage"]) for r in rows)
+    panels = [("coverage", "coverage rate (%)", 100.0), ("path_length", "path length (m)", 1.0)]
+    if not has_coverage:
+        panels = [("return", "episode return", 1.0)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 3.8), squeeze=False)
+    for ax, (key, label, scale) in zip(axes[0], panels):
+        ax.plot(steps, [r[key] * scale for r in rows], marker="o", markersize=3)
+        ax.set_xlabel("training steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,311 @@
+"""The TD3 training loop: exploration, updates, held-out evaluation and checkpoints.
+
+Gymnasium 1.x semantics: ``terminated`` ends the bootstrap, ``truncated`` (a time limit)
+does not; the loop calls ``env.reset`` itself. Training episodes reset with seeds drawn
+from their own RNG in [2**31, 2**63); evaluation uses seeds 10_000 + i, which training
+never sees (seeds below 2**31 are reserved for evaluation).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import mjcov
+from mjcov import checkpoint, runlog
+from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
+from mjcov.config import EnvConfig, check_range
+from mjcov.replay import ReplayBuffer, available_memory, format_bytes
+from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, make_env,
+                             ThreadTuner, obs_layout, progress_bar, rank, resolve_device,
+                             resolve_threads, rng_states, set_rng_states)
+
+LATEST = "latest.pt"
+"""The newest checkpoint of a run (written at each evaluation and at exit)."""
+BEST = "best.pt"
+"""The checkpoint with the best evaluation: highest mean coverage, then shortest path."""
+REPLAY_FILE = "replay.npz"
+"""The replay buffer, saved beside latest.pt at exit when save_replay is on."""
+TRAIN_SEEDS = (2**31, 2**63)
+"""Training episodes reset with seeds drawn from [low, high)."""
+NETS = ("actor", "critic", "actor_target", "critic_target")
+OPTS = ("actor", "critic")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How long and how to train, evaluate and checkpoint."""
+
+    total_steps: int = 200_000
+    """Env steps to train for (counted across resumes)."""
+    seed: int = 0
+    """Seed of the networks' init, exploration, replay sampling and training-map seeds."""
+    out: str | None = None
+    """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder)."""
+    env_id: str = mjcov.ENV_ID
+    """Gymnasium id of the env; the environment options apply to MjCoverage-v0 only."""
+    learning_starts: int = 25_000
+    """Env steps of uniformly random actions before the first update (Fujimoto's 25k)."""
+    eval_every: int = 10_000
+    """Evaluate (and write latest.pt, metrics.csv, curves.png) every this many env steps."""
+    eval_episodes: int = 5
+    """Episodes per evaluation, on the held-out seeds 10_000 + i."""
+    eval_max_steps: int | None = None
+    """Cap on the steps of one evaluation episode; None: the env's own time limit."""
+    buffer_size: int = 200_000
+    """Replay capacity in transitions (float32 obs and next_obs: ~16.6 KB each at 2070 dims)."""
+    save_replay: bool = True
+    """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
+    resume: str | None = None
+    """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay)."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where the networks run; auto: cuda when available."""
+    num_threads: int = 0
+    """Torch CPU threads; 0: auto, the faster of 1 and all cores, re-measured as the run goes
+    (2 threads: ~1.5x faster on an idle 2-core machine, up to 20x slower on a busy one)."""
+    progress: bool = True
+    """Show a progress bar (steps/s, latest eval coverage and path length, time left)."""
+
+    def __post_init__(self) -> None:
+        check_range("total_steps", self.total_steps, 1, 10**12, integer=True)
+        check_range("seed", self.seed, 0, 2**63 - 1, integer=True)
+        check_range("learning_starts", self.learning_starts, 0, 10**12, integer=True)
+        check_range("eval_every", self.eval_every, 1, 10**12, integer=True)
+        check_range("eval_episodes", self.eval_episodes, 1, 10_000, integer=True)
+        if self.eval_max_steps is not None:
+            check_range("eval_max_steps", self.eval_max_steps, 1, 10**9, integer=True)
+        check_range("buffer_size", self.buffer_size, 1, 10**12, integer=True)
+        check_range("num_threads", self.num_threads, 0, 1024, integer=True)
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise ValueError(f"device={self.device!r} must be one of: auto, cpu, cuda")
+
+
+@dataclass
+class TrainResult:
+    """What a finished (or interrupted) run did."""
+
+    run_dir: Path
+    step: int
+    interrupted: str | None
+    """The signal's name (SIGINT, SIGTERM) when stopped early, else None."""
+    latest: Path
+    best_metrics: dict[str, float] | None
+    learn_steps: int = 0
+    """Env steps taken with updates in this process (after learning starts)."""
+    learn_seconds: float = 0.0
+    """Wall time of those steps, evaluations excluded."""
+
+
+class Trainer:
+    """One training run; ``run()`` trains until total_steps or a SIGINT/SIGTERM."""
+
+    def __init__(self, cfg: TrainConfig, td3: TD3Config, env_cfg: EnvConfig,
+                 env_fn: Callable[[], gym.Env] | None = None,
+                 log: Callable[[str], Any] = print) -> None:
+        self.cfg, self.td3, self.env_cfg, self.log = cfg, td3, env_cfg, log
+        # The env's arguments, saved in checkpoints; envs other than MjCoverage-v0 take none.
+        self.env_kwargs = env_cfg.to_kwargs() if cfg.env_id == mjcov.ENV_ID else {}
+        self.device = resolve_device(cfg.device)
+        self.tuner = None
+        if cfg.num_threads or self.device.type == "cuda":
+            torch.set_num_threads(resolve_threads(cfg.num_threads))
+        else:
+            self.tuner = ThreadTuner(resolve_threads(0))
+        env_fn = env_fn or (lambda: make_env(cfg.env_id, env_cfg))
+        self.env, eval_env = env_fn(), env_fn()
+        self.scaler = ActionScaler(self.env.action_space)
+        self.obs_dim, self.act_dim = int(np.prod(self.env.observation_space.shape)), self.scaler.dim
+        self.evaluator = Evaluator(eval_env, self.scaler, cfg.eval_episodes, cfg.eval_max_steps)
+        self.replay = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim)
+        self.log(f"replay buffer: {cfg.buffer_size} transitions x {self.obs_dim} obs dims = "
+                 f"{format_bytes(self.replay.nbytes)} preallocated float32 "
+                 f"(memory available: {format_bytes(available_memory() or 0)})")
+        torch.manual_seed(cfg.seed)
+        random.seed(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.seed_rng = np.random.default_rng([cfg.seed, 1])
+        self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device)
+        self.opts = make_optimisers(self.nets, td3)
+        self.dtype = obs_dtype(td3, self.device, self.obs_dim)
+        self.step = self.updates = self.episodes = 0
+        self.elapsed, self.best = 0.0, None
+        self.run_dir = (Path(cfg.out) if cfg.out else Path(cfg.resume).parent if cfg.resume
+                        else runlog.default_run_dir(td3.algo))
+        self.losses: dict[str, torch.Tensor] = {}
+        resume_step = self._restore(cfg.resume) if cfg.resume else None
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.metrics = runlog.MetricsLog(self.run_dir, resume_step)
+        runlog.write_config(self.run_dir, self._configs())
+
+    def _configs(self) -> dict[str, Any]:
+        return {"train": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
+                "td3": dataclasses.asdict(self.td3), "env": self.env_kwargs,
+                "obs_dim": self.obs_dim, "act_dim": self.act_dim, "device": str(self.device),
+                "obs_matmul_dtype": str(self.dtype),
+                "torch_threads": "auto" if self.tuner else torch.get_num_threads(),
+                "mjcov_version": mjcov.__version__}
+
+    # ----- the loop -------------------------------------------------------------------
+    def run(self) -> TrainResult:
+        """Train; evaluate every eval_every steps; save latest.pt at the end or on a signal."""
+        self.log(f"run directory: {self.run_dir}")
+        t_start = time.perf_counter()
+        try:
+            with StopOnSignal() as stop, progress_bar(self.cfg, self.step) as bar:
+                learn_steps, learn_time = self._loop(stop, bar, t_start)
+        finally:
+            self.env.close()
+            self.evaluator.env.close()
+        self.elapsed += time.perf_counter() - t_start
+        if self.cfg.save_replay:
+            self.log(f"saving the replay buffer ({len(self.replay)} transitions) beside {LATEST}")
+        latest = self._save(self.run_dir / LATEST, with_replay=self.cfg.save_replay)
+        runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
+        return TrainResult(self.run_dir, self.step, stop.signal, latest, self.best,
+                           learn_steps, learn_time)
+
+    def _loop(self, stop: StopOnSignal, bar: Any, t_start: float) -> tuple[int, float]:
+        """Steps until total_steps or a signal; returns (steps with updates, their seconds)."""
+        learn_steps, learn_time = 0, 0.0
+        obs = self._reset()
+        while self.step < self.cfg.total_steps and stop.signal is None:
+            t0 = time.perf_counter()
+            obs = self._collect(obs)
+            if self._learning():
+                self._update()
+                learn_steps, learn_time = learn_steps + 1, learn_time + time.perf_counter() - t0
+            bar.update(1)
+            if self.step % self.cfg.eval_every == 0:
+                self._evaluate(bar, t_start)
+        last_eval = self.metrics.rows[-1]["step"] if self.metrics.rows else None
+        if stop.signal is None and last_eval != self.step:
+            self._evaluate(bar, t_start)  # the final policy is always evaluated
+        return learn_steps, learn_time
+
+    def _title(self) -> str:
+        return f"{self.td3.algo.upper()} on {self.cfg.env_id} (seed {self.cfg.seed})"
+
+    def _reset(self) -> np.ndarray:
+        seed = int(self.seed_rng.integers(*TRAIN_SEEDS, dtype=np.uint64))
+        obs, _ = self.env.reset(seed=seed)
+        return obs
+
+    def _learning(self) -> bool:
+        """Updates run once learning_starts steps are done and the buffer holds as many."""
+        ls = self.cfg.learning_starts
+        return self.step >= ls and len(self.replay) >= min(ls, self.replay.capacity)
+
+    def _collect(self, obs: np.ndarray) -> np.ndarray:
+        """One env step: random before learning_starts, then actor + Gaussian noise."""
+        if self.step < self.cfg.learning_starts:
+            action = self.rng.uniform(-1.0, 1.0, self.act_dim)
+        else:
+            noise = self.rng.normal(0.0, self.td3.exploration_noise, self.act_dim)
+            action = np.clip(self.act(obs) + noise, -1.0, 1.0)
+        action = action.astype(np.float32)
+        next_obs, reward, terminated, truncated, _ = self.env.step(self.scaler.to_env(action))
+        self.replay.add(obs, action, float(reward), next_obs, bool(terminated))
+        self.step += 1
+        if terminated or truncated:
+            self.episodes += 1
+            return self._reset()
+        return next_obs
+
+    @torch.inference_mode()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """The actor's deterministic action in [-1, 1]."""
+        x = torch.as_tensor(obs, dtype=torch.float32, device=self.device).reshape(1, -1)
+        return self.nets.actor(x)[0].cpu().numpy()
+
+    def _update(self) -> None:
+        t0 = time.perf_counter()
+        arrays = self.replay.sample(self.td3.batch_size, self.rng)
+        self.updates += 1
+        out = td3_update(self.nets, self.opts, to_batch(arrays, self.device, self.dtype),
+                         self.updates, self.td3)
+        self.losses.update(out)  # keeps the actor's values between delayed updates
+        if self.tuner is not None:
+            self.tuner.record(time.perf_counter() - t0)
+
+    def _evaluate(self, bar: Any, t_start: float) -> None:
+        metrics = self.evaluator(self.act)
+        wall = self.elapsed + time.perf_counter() - t_start
+        learner = {k: float(v) for k, v in self.losses.items() if k in runlog.LEARNER_COLUMNS}
+        self.metrics.append({"step": self.step, "wall_time": wall, **metrics, **learner})
+        bar.set_postfix_str(describe(metrics), refresh=False)
+        if self.best is None or rank(metrics) > rank(self.best):
+            self.best = {"step": self.step, **metrics}
+            self._save(self.run_dir / BEST, with_replay=False)
+        self._save(self.run_dir / LATEST, with_replay=False)
+        runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
+
+    # ----- checkpoints ----------------------------------------------------------------
+    def _save(self, path: Path, with_replay: bool) -> Path:
+        replay_file = None
+        if with_replay:
+            state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
+            checkpoint.save_replay(path.parent / REPLAY_FILE, state)
+            replay_file = REPLAY_FILE
+        return checkpoint.save(path, {
+            "mjcov_version": mjcov.__version__, "env_id": self.cfg.env_id,
+            "env_kwargs": self.env_kwargs,
+            "obs_dim": self.obs_dim, "act_dim": self.act_dim,
+            "obs_layout": obs_layout(self.env, self.obs_dim),
+            "td3_config": dataclasses.asdict(self.td3),
+            "train_config": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
+            "networks": {n: getattr(self.nets, n).state_dict() for n in NETS},
+            "optimisers": {n: getattr(self.opts, n).state_dict() for n in OPTS},
+            "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
+                         "elapsed": self.elapsed},
+            "rng": rng_states(self.rng, self.seed_rng, self.device),
+            "best": self.best, "replay_file": replay_file})
+
+    def _restore(self, path: str) -> int:
+        """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
+        ckpt = checkpoint.load(path)
+        checkpoint.check_compatible(ckpt, path, env_id=self.cfg.env_id,
+                                    env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
+                                    act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3))
+        for n in NETS:
+            checkpoint.load_state(getattr(self.nets, n), ckpt["networks"][n], path, n)
+        for n, lr in zip(OPTS, (self.td3.actor_lr, self.td3.critic_lr)):
+            opt = getattr(self.opts, n)
+            checkpoint.load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
+            for group in opt.param_groups:
+                group["lr"] = lr
+        c = ckpt["counters"]
+        self.step, self.updates, self.episodes = c["step"], c["updates"], c["episodes"]
+        self.elapsed, self.best = c["elapsed"], ckpt.get("best")
+        set_rng_states(ckpt["rng"], self.rng, self.seed_rng, self.device)
+        replay = self._restore_replay(ckpt, path)
+        self.log(f"resumed from {path} at step {self.step}; replay buffer {replay}")
+        return self.step
+
+    def _restore_replay(self, ckpt: dict[str, Any], path: str) -> str:
+        if not ckpt.get("replay_file"):
+            return "not restored (none was saved with this checkpoint)"
+        file = Path(path).parent / ckpt["replay_file"]
+        if not file.exists():
+            return f"not restored ({file} is missing)"
+        state = checkpoint.load_replay(file)
+        if int(state.get("step", -1)) != self.step:
+            saved_at = int(state.get("step", -1))
+            return f"not restored ({file} is from step {saved_at}, not {self.step})"
+        self.replay.load_state_dict(state)
+        return f"restored ({len(self.replay)} transitions from {file})"
+
+
+def train(cfg: TrainConfig, td3: TD3Config, env_cfg: EnvConfig,
+          env_fn: Callable[[], gym.Env] | None = None,
+          log: Callable[[str], Any] = print) -> TrainResult:
+    """Build a Trainer and run it (see Trainer)."""
+    return Trainer(cfg, td3, env_cfg, env_fn, log).run()

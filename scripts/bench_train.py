@@ -1,0 +1,192 @@
+#!/usr/bin/env python
+"""Training throughput of mjcov-train against Stable-Baselines3 TD3, on the same env.
+
+Counts env steps per second after learning starts, each with one update (batch and widths
+matched, evaluation excluded). Every measurement runs in a fresh subprocess, and the
+variants alternate within each repetition, so drift on a shared machine hits all alike.
+Prints a table and one JSON line; medians over --reps repetitions.
+
+    python scripts/bench_train.py                        # MjCoverage-v0 defaults
+    python scripts/bench_train.py --env-id Pendulum-v1 --steps 2000
+    python scripts/bench_train.py --updates-only         # updates/s: threads x dtype
+
+Needs the ``bench`` extra (stable-baselines3) for the sb3 variant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+VARIANTS = ("mjcov", "mjcov-fp32", "sb3")
+"""mjcov: the defaults (obs_matmul auto); mjcov-fp32: all float32; sb3: SB3's TD3."""
+
+
+def run_mjcov(args: argparse.Namespace, obs_matmul: str) -> dict[str, float]:
+    import mjcov  # noqa: F401  (registers the env)
+    from mjcov.agent import TD3Config
+    from mjcov.config import EnvConfig
+    from mjcov.train import TrainConfig, train
+
+    with tempfile.TemporaryDirectory() as out:
+        cfg = TrainConfig(total_steps=args.learning_starts + args.steps, seed=args.seed, out=out,
+                          env_id=args.env_id, learning_starts=args.learning_starts,
+                          eval_every=10**12, eval_episodes=1, eval_max_steps=1,
+                          buffer_size=args.learning_starts + args.steps, save_replay=False,
+                          device=args.device, num_threads=args.threads, progress=False)
+        td3 = TD3Config(hidden_sizes=(args.width, args.width), batch_size=args.batch_size,
+                        obs_matmul=obs_matmul)
+        result = train(cfg, td3, EnvConfig(), log=lambda s: None)
+    import torch
+
+    threads = f"auto:{torch.get_num_threads()}" if not args.threads else args.threads
+    return {"steps_per_s": result.learn_steps / result.learn_seconds, "threads": threads}
+
+
+def run_sb3(args: argparse.Namespace) -> dict[str, float]:
+    import gymnasium as gym
+    import numpy as np
+    import torch
+    from stable_baselines3 import TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    import mjcov  # noqa: F401
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+
+    class Clock(BaseCallback):
+        start = 0.0
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps == args.learning_starts:
+                self.start = time.perf_counter()
+            return True
+
+    env = gym.make(args.env_id)
+    act_dim = env.action_space.shape[0]
+    model = TD3("MlpPolicy", env, learning_rate=3e-4, buffer_size=args.learning_starts + args.steps,
+                learning_starts=args.learning_starts, batch_size=args.batch_size, train_freq=1,
+                gradient_steps=1,
+                action_noise=NormalActionNoise(np.zeros(act_dim), 0.1 * np.ones(act_dim)),
+                policy_kwargs={"net_arch": [args.width, args.width]}, seed=args.seed,
+                device="cpu" if args.device == "auto" and not torch.cuda.is_available() else
+                ("cuda" if args.device == "auto" else args.device))
+    clock = Clock()
+    model.learn(args.learning_starts + args.steps, callback=clock)
+    return {"steps_per_s": args.steps / (time.perf_counter() - clock.start),
+            "threads": torch.get_num_threads()}
+
+
+def run_updates(args: argparse.Namespace) -> None:
+    """Raw TD3 updates per second for each thread count x obs-matmul dtype (one process)."""
+    import gymnasium as gym
+    import torch
+
+    import mjcov  # noqa: F401
+    from mjcov.agent import Batch, TD3Config, make_networks, make_optimisers, td3_update
+
+    env = gym.make(args.env_id)
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    g = torch.Generator().manual_seed(0)
+    rows = {}
+    for rep in range(args.reps):
+        for threads in (1, len(os.sched_getaffinity(0))):
+            torch.set_num_threads(threads)
+            for dtype in ("float32", "bfloat16"):
+                cfg = TD3Config(hidden_sizes=(args.width, args.width), batch_size=args.batch_size,
+                                obs_matmul=dtype)
+                nets = make_networks(obs_dim, act_dim, cfg)
+                opts = make_optimisers(nets, cfg)
+                b = args.batch_size
+                obs = torch.rand(b, obs_dim, generator=g).to(getattr(torch, dtype))
+                batch = Batch(obs, torch.rand(b, act_dim, generator=g) * 2 - 1,
+                              torch.randn(b, generator=g), obs.roll(1, 0), torch.zeros(b))
+                for step in range(1, 6):
+                    td3_update(nets, opts, batch, step, cfg)
+                t0 = time.perf_counter()
+                for step in range(1, 41):
+                    td3_update(nets, opts, batch, step, cfg)
+                rate = 40 / (time.perf_counter() - t0)
+                rows.setdefault(f"{threads} thread(s), {dtype}", []).append(rate)
+    print(f"TD3 updates/s, obs dim {obs_dim}, batch {args.batch_size}, {args.width}x{args.width}, "
+          f"median of {args.reps}")
+    for key, values in rows.items():
+        print(f"  {key:28s} {statistics.median(values):7.1f}")
+    print(json.dumps({k: statistics.median(v) for k, v in rows.items()}))
+
+
+def worker(args: argparse.Namespace) -> None:
+    if args.worker == "sb3":
+        out = run_sb3(args)
+    else:
+        out = run_mjcov(args, "float32" if args.worker == "mjcov-fp32" else "auto")
+    print(json.dumps(out))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    p.add_argument("--env-id", default="MjCoverage-v0")
+    p.add_argument("--learning-starts", type=int, default=500, help="random steps, not timed")
+    p.add_argument("--steps", type=int, default=600, help="timed steps, one update each")
+    p.add_argument("--reps", type=int, default=3)
+    p.add_argument("--width", type=int, default=256)
+    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--threads", type=int, default=0,
+                   help="torch threads for both; 0: each's default (mjcov: auto-tuned)")
+    p.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"))
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    p.add_argument("--updates-only", action="store_true",
+                   help="measure raw updates/s per thread count and dtype instead")
+    p.add_argument("--worker", choices=VARIANTS, help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.updates_only:
+        return run_updates(args)
+    if args.worker:
+        return worker(args)
+    load_before = os.getloadavg()[0]
+    print(f"load average before: {load_before:.2f}", file=sys.stderr)
+    summary = measure(args)
+    report(args, summary, {"load_before": load_before, "load_after": os.getloadavg()[0]})
+
+
+def measure(args: argparse.Namespace) -> dict[str, dict]:
+    """Alternate the variants, each run in a fresh subprocess; medians per variant."""
+    passthrough = [a for a in sys.argv[1:] if a not in ("--variants", *VARIANTS)]
+    results: dict[str, list[dict[str, float]]] = {v: [] for v in args.variants}
+    for rep in range(args.reps):
+        for v in args.variants:
+            cmd = [sys.executable, __file__, *passthrough, "--worker", v]
+            out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+            results[v].append(json.loads(out.strip().splitlines()[-1]))
+            rate = results[v][-1]["steps_per_s"]
+            print(f"rep {rep + 1}/{args.reps} {v:11s} {rate:8.1f} steps/s", file=sys.stderr)
+    return {v: {"median_steps_per_s": statistics.median(r["steps_per_s"] for r in rs),
+                "all": [round(r["steps_per_s"], 2) for r in rs], "threads": rs[0]["threads"]}
+            for v, rs in results.items()}
+
+
+def report(args: argparse.Namespace, summary: dict[str, dict], extra: dict) -> None:
+    """A table, then everything as one JSON line."""
+    base = summary.get("sb3", {}).get("median_steps_per_s")
+    print(f"\n{args.env_id}: {args.steps} steps with updates after {args.learning_starts} random, "
+          f"batch {args.batch_size}, {args.width}x{args.width}, {args.reps} reps (median)")
+    print(f"{'variant':12s} {'steps/s':>9s} {'vs sb3':>7s} {'threads':>7s}")
+    for v, s in summary.items():
+        ratio = f"{s['median_steps_per_s'] / base:.2f}x" if base else "-"
+        print(f"{v:12s} {s['median_steps_per_s']:9.1f} {ratio:>7s} {s['threads']!s:>7s}")
+    print(json.dumps({"env_id": args.env_id, "steps": args.steps,
+                      "learning_starts": args.learning_starts, "batch_size": args.batch_size,
+                      "width": args.width, "reps": args.reps, "device": args.device,
+                      **extra, "results": summary}))
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,141 @@
+"""Checkpoints: atomic save, weights-only load, one-line errors, compatibility checks."""
+
+from __future__ import annotations
+
+import os
+import pickle
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from mjcov import checkpoint
+from mjcov.checkpoint import CheckpointError
+
+ENV_KW = {"grid_size": 40, "map_scales": [1, 2, 4, 8]}
+
+
+def payload(**over: object) -> dict:
+    g = np.random.default_rng(5)
+    base = {key: None for key in checkpoint.REQUIRED_KEYS}
+    base |= {"mjcov_version": "0.1.0", "env_id": "MjCoverage-v0", "env_kwargs": dict(ENV_KW),
+             "obs_dim": 10, "act_dim": 2, "obs_layout": {"ranges": (0, 10, (10,))},
+             "td3_config": {"algo": "td3", "hidden_sizes": (64, 64)},
+             "networks": {"actor": torch.nn.Linear(3, 2).state_dict()}, "optimisers": {},
+             "counters": {"step": 7},
+             "rng": {"numpy": g.bit_generator.state, "python": random.getstate(),
+                     "torch": torch.get_rng_state()}}
+    return base | over
+
+
+def test_round_trip(tmp_path: Path) -> None:
+    p = checkpoint.save(tmp_path / "a" / "latest.pt", payload())
+    ck = checkpoint.load(p)
+    assert ck["format"] == checkpoint.FORMAT and ck["format_version"] == checkpoint.FORMAT_VERSION
+    assert ck["counters"] == {"step": 7} and ck["obs_layout"] == {"ranges": (0, 10, (10,))}
+    g = np.random.default_rng()
+    g.bit_generator.state = ck["rng"]["numpy"]
+    assert g.integers(1 << 62) == np.random.default_rng(5).integers(1 << 62)
+    random.setstate(ck["rng"]["python"])
+    torch.set_rng_state(ck["rng"]["torch"])
+
+
+def test_save_is_atomic_and_leaves_no_temp_files(tmp_path: Path) -> None:
+    p = checkpoint.save(tmp_path / "latest.pt", payload())
+    before = p.read_bytes()
+    with pytest.raises(Exception):
+        checkpoint.save(p, payload(counters=lambda: 0))  # cannot be pickled: fails mid-write
+    assert p.read_bytes() == before
+    assert [f.name for f in tmp_path.iterdir()] == ["latest.pt"]
+
+
+def test_saved_files_follow_the_umask(tmp_path: Path) -> None:
+    old = os.umask(0o022)
+    try:
+        p = checkpoint.save(tmp_path / "latest.pt", payload())
+    finally:
+        os.umask(old)
+    assert p.stat().st_mode & 0o777 == 0o644
+
+
+class Evil:
+    def __reduce__(self) -> tuple:
+        return (os.system, (f"touch {self.marker}",))
+
+
+def bad_files(tmp_path: Path) -> dict[str, tuple[Path, str]]:
+    """name -> (file, expected fragment of the error)."""
+    good = checkpoint.save(tmp_path / "good.pt", payload()).read_bytes()
+    files = {"missing": (tmp_path / "nope.pt", "no such checkpoint file"),
+             "empty": (tmp_path / "empty.pt", "empty"),
+             "directory": (tmp_path, "is a directory"),
+             "garbage": (tmp_path / "garbage.pt", "corrupt or truncated"),
+             "truncated": (tmp_path / "truncated.pt", "corrupt or truncated"),
+             "foreign": (tmp_path / "foreign.pt", "no 'mjcov-checkpoint' format marker"),
+             "not a dict": (tmp_path / "list.pt", "no 'mjcov-checkpoint' format marker"),
+             "future": (tmp_path / "future.pt", "format version 99 is not supported"),
+             "incomplete": (tmp_path / "incomplete.pt", "missing mjcov_version"),
+             "code": (tmp_path / "evil.pt", "holds Python objects"),
+             "code, protocol 4": (tmp_path / "evil4.pt", "corrupt or truncated")}
+    files["empty"][0].write_bytes(b"")
+    files["garbage"][0].write_bytes(os.urandom(4096))
+    files["truncated"][0].write_bytes(good[: len(good) // 2])
+    torch.save({"state_dict": {"w": torch.zeros(2)}}, files["foreign"][0])
+    torch.save([1, 2, 3], files["not a dict"][0])
+    torch.save({"format": checkpoint.FORMAT, "format_version": 99}, files["future"][0])
+    torch.save({"format": checkpoint.FORMAT, "format_version": 1}, files["incomplete"][0])
+    Evil.marker = str(tmp_path / "pwned")
+    for key, protocol in (("code", 2), ("code, protocol 4", 4)):
+        with files[key][0].open("wb") as f:
+            pickle.dump({"format": checkpoint.FORMAT, "x": Evil()}, f, protocol=protocol)
+    return files
+
+
+def test_bad_files_give_one_line_errors_naming_the_path(tmp_path: Path) -> None:
+    for name, (path, fragment) in bad_files(tmp_path).items():
+        with pytest.raises(CheckpointError) as e:
+            checkpoint.load(path)
+        msg = str(e.value)
+        assert str(path) in msg and fragment in msg and "\n" not in msg, (name, msg)
+    assert not (tmp_path / "pwned").exists()  # the pickle's code never ran
+
+
+def check(ck: dict, **over: object) -> None:
+    kw = {"env_id": "MjCoverage-v0", "env_kwargs": dict(ENV_KW), "obs_dim": 10, "act_dim": 2,
+          "td3_config": {"algo": "td3", "hidden_sizes": [64, 64], "actor_lr": 1.0}} | over
+    checkpoint.check_compatible(ck, "ck.pt", **kw)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("over, fragment", [
+    ({"env_kwargs": ENV_KW | {"grid_size": 60}}, "grid_size=40 in the checkpoint, 60 here"),
+    ({"env_kwargs": {"grid_size": 40}}, "map_scales"),
+    ({"env_id": "Pendulum-v1"}, "'MjCoverage-v0', not 'Pendulum-v1'"),
+    ({"obs_dim": 11}, "obs_dim=10 in the checkpoint, 11"),
+    ({"act_dim": 3}, "act_dim=2"),
+    ({"td3_config": {"algo": "td3", "hidden_sizes": (256, 256)}},
+     "hidden_sizes=[64, 64] in the checkpoint"),
+    ({"td3_config": {"algo": "ddpg", "hidden_sizes": (64, 64)}}, "algo='td3'")])
+def test_incompatible_checkpoints_are_refused(tmp_path: Path, over: dict, fragment: str) -> None:
+    ck = checkpoint.load(checkpoint.save(tmp_path / "c.pt", payload()))
+    check(ck)  # the matching settings pass (learning rates may differ)
+    with pytest.raises(CheckpointError) as e:
+        check(ck, **over)
+    assert fragment in str(e.value) and "incompatible" in str(e.value) and "ck.pt" in str(e.value)
+
+
+def test_state_dict_mismatch_is_a_checkpoint_error() -> None:
+    with pytest.raises(CheckpointError, match="cannot load actor"):
+        checkpoint.load_state(torch.nn.Linear(4, 2), torch.nn.Linear(3, 2).state_dict(),
+                              "x.pt", "actor")
+
+
+def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:
+    state = {"obs": np.arange(6, dtype=np.float32).reshape(3, 2), "pos": np.array(1)}
+    p = checkpoint.save_replay(tmp_path / "replay.npz", state)
+    back = checkpoint.load_replay(p)
+    np.testing.assert_array_equal(back["obs"], state["obs"])
+    p.write_bytes(b"not a zip")
+    with pytest.raises(CheckpointError, match="unreadable replay buffer"):
+        checkpoint.load_replay(p)

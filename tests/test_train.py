@@ -1,0 +1,259 @@
+"""The trainer: it learns a toy task, handles episode ends right, and the CLI behaves."""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from mjcov import checkpoint
+from mjcov.agent import TD3Config
+from mjcov.config import EnvConfig
+from mjcov.train import BEST, LATEST, TRAIN_SEEDS, TrainConfig, Trainer, train
+from mjcov.trainutil import EVAL_SEED_BASE, ThreadTuner
+
+QUIET = {"progress": False, "save_replay": False, "num_threads": 1}
+SMALL = TD3Config(hidden_sizes=(64, 64))
+
+
+class PointGoal(gym.Env):
+    """Drive a point in [-1, 1]^2 to a goal: obs = [pos, goal], pos += 0.25 a, reward = -dist.
+
+    Terminates within 0.1 of the goal; truncates after 10 steps. Zero actions score about
+    -10.2 on the evaluation seeds, driving straight at the goal about -1.7.
+    """
+
+    observation_space = gym.spaces.Box(-1, 1, (4,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (2,), np.float32)
+
+    def reset(self, seed: int | None = None,
+              options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self.pos, self.goal = self.np_random.uniform(-1, 1, (2, 2))
+        self.t = 0
+        return self._obs(), {}
+
+    def _obs(self) -> np.ndarray:
+        return np.concatenate([self.pos, self.goal]).astype(np.float32)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        self.pos = np.clip(self.pos + 0.25 * np.asarray(action), -1, 1)
+        self.t += 1
+        dist = float(np.linalg.norm(self.pos - self.goal))
+        return self._obs(), -dist, dist < 0.1, self.t >= 10, {}
+
+
+@pytest.mark.parametrize("obs_matmul", ["float32", "bfloat16"])
+def test_td3_learns_point_goal(tmp_path: Path, obs_matmul: str) -> None:
+    cfg = TrainConfig(total_steps=2000, learning_starts=300, eval_every=2000, eval_episodes=30,
+                      buffer_size=2000, out=str(tmp_path), **QUIET)
+    td3 = TD3Config(hidden_sizes=(64, 64), obs_matmul=obs_matmul)
+    result = train(cfg, td3, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    assert result.best_metrics is not None
+    assert result.best_metrics["return"] > -3.0  # zero actions: -10.2; optimal: about -1.7
+
+
+class Recorder(gym.Env):
+    """Obs = (episode, t); ends by termination or truncation in a fixed pattern; records
+    every reset seed and step flag, so the trainer's bookkeeping can be checked."""
+
+    observation_space = gym.spaces.Box(-1e6, 1e6, (2,), np.float32)
+    action_space = gym.spaces.Box(-2, 2, (1,), np.float32)
+    log: list[list] = []
+
+    def __init__(self) -> None:
+        self.seeds: list[int | None] = []
+        self.flags: list[tuple[bool, bool]] = []
+        self.actions: list[float] = []
+        self.episode = -1
+        Recorder.log.append([self])
+
+    def reset(self, seed: int | None = None,
+              options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self.seeds.append(seed)
+        self.episode, self.t = self.episode + 1, 0
+        return np.array([self.episode, 0], np.float32), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        self.t += 1
+        self.actions.append(float(action[0]))
+        terminated = self.episode % 2 == 0 and self.t == 3
+        truncated = self.episode % 2 == 1 and self.t == 4
+        self.flags.append((terminated, truncated))
+        return np.array([self.episode, self.t], np.float32), 1.0, terminated, truncated, {}
+
+
+def test_episode_ends_seeds_and_action_scaling(tmp_path: Path) -> None:
+    Recorder.log.clear()
+    cfg = TrainConfig(total_steps=40, learning_starts=100, eval_every=40, eval_episodes=3,
+                      eval_max_steps=2, buffer_size=100, out=str(tmp_path), **QUIET)
+    trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None)
+    trainer.run()
+    env, eval_env = (entry[0] for entry in Recorder.log)
+    buf, n = trainer.replay, len(env.flags)
+    assert n == 40 == len(buf)
+    np.testing.assert_array_equal(buf.terminated[:n], [float(t) for t, _ in env.flags])
+    assert sum(tr for _, tr in env.flags) > 0  # truncations happened, and are not stored as ends
+    np.testing.assert_array_equal(buf.next_obs[:n, 1], buf.obs[:n, 1] + 1)  # true final obs kept
+    ends = np.flatnonzero([t or tr for t, tr in env.flags])
+    assert np.all(buf.obs[ends[:-1] + 1, 1] == 0)  # the trainer reset after every end
+    assert all(TRAIN_SEEDS[0] <= s < TRAIN_SEEDS[1] for s in env.seeds)
+    assert len(set(env.seeds)) == len(env.seeds)
+    assert eval_env.seeds == [EVAL_SEED_BASE + i for i in range(3)]
+    np.testing.assert_allclose(buf.action[:n, 0] * 2, env.actions, atol=1e-6)  # [-1,1] -> [-2,2]
+
+
+def test_thread_tuner_keeps_the_faster_setting_and_follows_load_changes() -> None:
+    import torch
+
+    before = torch.get_num_threads()
+    try:
+        tuner = ThreadTuner(2, period=100, window=5)
+        speed = {2: 0.01, 1: 0.02}  # idle: 2 threads faster
+        for _ in range(60):
+            tuner.record(speed[tuner.threads])
+        assert tuner.best == 2 and tuner.threads == 2 and set(tuner.cost) == {1, 2}
+        speed = {2: 0.5, 1: 0.02}  # another process takes a core: 2 threads collapse
+        for _ in range(10):
+            tuner.record(speed[tuner.threads])
+        assert tuner.best == 1 and torch.get_num_threads() == 1
+        for _ in range(300):
+            tuner.record(speed[tuner.threads])  # probes of 2 threads end after one update
+        assert tuner.best == 1
+        speed = {2: 0.01, 1: 0.02}  # idle again: the next probe moves back
+        for _ in range(120):
+            tuner.record(speed[tuner.threads])
+        assert tuner.best == 2
+    finally:
+        torch.set_num_threads(before)
+
+
+# ----- the command line ------------------------------------------------------------------
+PENDULUM = ["--env-id", "Pendulum-v1", "--learning-starts", "100", "--eval-episodes", "1",
+            "--eval-max-steps", "20", "--buffer-size", "5000", "--hidden-sizes", "32", "32",
+            "--no-progress", "--num-threads", "1"]
+
+
+def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mjcov.cli.train", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def assert_one_line_error(r: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mjcov-train: error: "), r.stderr
+    assert "Traceback" not in r.stderr + r.stdout
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+
+
+def test_cli_run_writes_the_run_folder(tmp_path: Path) -> None:
+    r = cli(*PENDULUM, "--total-steps", "300", "--eval-every", "150", "--algo", "ddpg",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    runs = list((tmp_path / "runs").glob("ddpg-*"))
+    assert len(runs) == 1 and str(Path("runs") / runs[0].name) in r.stdout
+    run = runs[0]
+    for name in ("config.json", "metrics.csv", "curves.png", LATEST, BEST):
+        assert (run / name).stat().st_size > 0, name
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    assert [int(row["step"]) for row in rows] == [150, 300]
+    assert list(rows[0])[:7] == ["step", "wall_time", "coverage", "path_length", "return",
+                                 "overlap", "collisions"]
+    assert float(rows[-1]["critic_loss"]) >= 0.0
+    config = json.loads((run / "config.json").read_text())
+    assert config["td3"]["algo"] == "ddpg" and config["train"]["total_steps"] == 300
+    ck = checkpoint.load(run / LATEST)
+    assert ck["counters"]["step"] == 300 and ck["obs_dim"] == 3 and ck["act_dim"] == 1
+    assert "replay buffer: 5000 transitions" in r.stdout
+
+
+def test_cli_help_lists_the_options() -> None:
+    r = cli("--help")
+    assert r.returncode == 0
+    for option in ("--total-steps", "--seed", "--out", "--algo", "--learning-starts",
+                   "--eval-every", "--eval-episodes", "--resume", "--device", "--grid-size"):
+        assert option in r.stdout
+
+
+@pytest.mark.parametrize("kind", ["missing", "empty", "corrupt", "foreign"])
+def test_cli_bad_checkpoints_are_one_line_errors(tmp_path: Path, kind: str) -> None:
+    path = tmp_path / f"{kind}.pt"
+    if kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "corrupt":
+        path.write_bytes(b"PK\x03\x04 definitely not a checkpoint" * 10)
+    elif kind == "foreign":
+        import torch
+
+        torch.save({"model": {"w": torch.zeros(3)}}, path)
+    assert_one_line_error(cli("--resume", path), str(path))
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--buffer-size", str(10**12)], "replay buffer capacity 1000000000000"),
+    (["--gamma", "1.5"], "gamma=1.5"), (["--eval-episodes", "0"], "eval_episodes=0")])
+def test_cli_bad_settings_are_one_line_errors(tmp_path: Path, args: list[str],
+                                              fragment: str) -> None:
+    assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", tmp_path, *args), fragment)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_cli_signal_saves_latest_and_resume_continues(tmp_path: Path, sig: signal.Signals) -> None:
+    cmd = [sys.executable, "-m", "mjcov.cli.train", *PENDULUM, "--total-steps", "1000000",
+           "--eval-every", "1000000", "--out", str(tmp_path)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    while "run directory" not in (line := proc.stdout.readline()):  # type: ignore[union-attr]
+        assert line, proc.stderr.read()  # type: ignore[union-attr]
+    time.sleep(2.0)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert f"stopped by {sig.name}" in out and str(tmp_path / LATEST) in out
+    step = checkpoint.load(tmp_path / LATEST)["counters"]["step"]
+    assert 0 < step < 1_000_000
+    if sig != signal.SIGTERM:
+        return
+    r = cli("--resume", tmp_path / LATEST, "--total-steps", step + 100)
+    assert r.returncode == 0, r.stderr
+    assert f"at step {step}" in r.stdout and "replay buffer restored" in r.stdout
+    assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == step + 100
+
+
+def _has_env() -> bool:
+    try:
+        import mjcov.env  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+MJCOV = ["--grid-size", "40", "--total-steps", "300", "--learning-starts", "100",
+         "--eval-every", "150", "--eval-episodes", "1", "--eval-max-steps", "50",
+         "--buffer-size", "1000", "--hidden-sizes", "64", "64", "--no-progress"]
+
+
+@pytest.mark.skipif(not _has_env(), reason="mjcov.env is not written yet")
+def test_cli_trains_on_mjcoverage_and_refuses_other_env_args(tmp_path: Path) -> None:
+    r = cli(*MJCOV, "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    assert len(rows) == 2 and all(0.0 <= float(row["coverage"]) <= 1.0 for row in rows)
+    assert all(float(row["path_length"]) >= 0.0 for row in rows)
+    ck = checkpoint.load(tmp_path / LATEST)
+    env = gym.make("MjCoverage-v0", **EnvConfig.from_kwargs(grid_size=40).to_kwargs())
+    assert ck["obs_layout"] == env.unwrapped.obs_layout
+    assert ck["obs_dim"] == env.observation_space.shape[0]
+    assert ck["env_kwargs"] == EnvConfig.from_kwargs(grid_size=40).to_kwargs()
+    assert_one_line_error(cli("--resume", tmp_path / LATEST, "--grid-size", "60"),
+                          "incompatible", "grid_size=40 in the checkpoint, 60 here")
