@@ -44,19 +44,27 @@ class Simulation:
         mujoco.mj_forward(model, self.data)
 
     def step(self, left: float, right: float) -> bool:
-        """Apply the wheel controls for ``frame_skip`` substeps; True if the physics diverged.
+        """Apply the wheel controls for ``frame_skip`` substeps; True if the physics diverged."""
+        mark = self.set_controls(left, right)
+        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        return self.after_physics(mark)
 
-        Kinematics are recomputed afterwards so that sites (the ring) match the final qpos.
-        MuJoCo resets the data itself when it diverges (``mjWARN_BADQPOS/QVEL/QACC``):
-        that shows as those warning counts rising, or as ``data.time`` going back.
-        """
+    def set_controls(self, left: float, right: float) -> tuple[float, int]:
+        """Write the wheel controls; returns the marker ``after_physics`` compares against."""
         d = self.data
         d.ctrl[self.act_ids[0]] = left
         d.ctrl[self.act_ids[1]] = right
-        t0, bad0 = d.time, self._divergences()
-        mujoco.mj_step(self.model, d, nstep=self.frame_skip)
-        mujoco.mj_kinematics(self.model, d)  # site poses of the final state, not one substep back
-        return d.time < t0 or self._divergences() > bad0
+        return d.time, self._divergences()
+
+    def after_physics(self, mark: tuple[float, int]) -> bool:
+        """Finish a step (whoever ran the substeps); True if the physics diverged.
+
+        Kinematics are recomputed so that sites (the ring) match the final qpos. MuJoCo
+        resets the data itself when it diverges (``mjWARN_BADQPOS/QVEL/QACC``): that shows
+        as those warning counts rising, or as ``data.time`` going back.
+        """
+        mujoco.mj_kinematics(self.model, self.data)
+        return self.data.time < mark[0] or self._divergences() > mark[1]
 
     def _divergences(self) -> int:
         """How often MuJoCo has found NaN, inf or huge values in qpos, qvel or qacc."""
