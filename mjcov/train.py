@@ -103,6 +103,8 @@ class TrainResult:
     """Env steps taken with updates in this process (after learning starts)."""
     learn_seconds: float = 0.0
     """Wall time of those steps, evaluations excluded."""
+    learn_cpu_seconds: float = 0.0
+    """CPU time of this process over those steps (all its threads)."""
 
 
 class Trainer:
@@ -161,7 +163,7 @@ class Trainer:
         t_start = time.perf_counter()
         try:
             with StopOnSignal() as stop, progress_bar(self.cfg, self.step) as bar:
-                learn_steps, learn_time = self._loop(stop, bar, t_start)
+                learn = self._loop(stop, bar, t_start)
         finally:
             self.env.close()
             self.evaluator.env.close()
@@ -171,25 +173,28 @@ class Trainer:
         latest = self._save(self.run_dir / LATEST, with_replay=self.cfg.save_replay)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
         return TrainResult(self.run_dir, self.step, stop.signal, latest, self.best,
-                           learn_steps, learn_time)
+                           *learn)
 
-    def _loop(self, stop: StopOnSignal, bar: Any, t_start: float) -> tuple[int, float]:
-        """Steps until total_steps or a signal; returns (steps with updates, their seconds)."""
-        learn_steps, learn_time = 0, 0.0
+    def _loop(self, stop: StopOnSignal, bar: Any, t_start: float) -> tuple[int, float, float]:
+        """Steps until total_steps or a signal; returns (steps with updates, their wall and
+        CPU seconds)."""
+        learn_steps, learn_time, learn_cpu = 0, 0.0, 0.0
         obs = self._reset()
         while self.step < self.cfg.total_steps and stop.signal is None:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             obs = self._collect(obs)
             if self._learning():
                 self._update()
-                learn_steps, learn_time = learn_steps + 1, learn_time + time.perf_counter() - t0
+                learn_steps += 1
+                learn_time += time.perf_counter() - t0
+                learn_cpu += time.process_time() - c0
             bar.update(1)
             if self.step % self.cfg.eval_every == 0:
                 self._evaluate(bar, t_start)
         last_eval = self.metrics.rows[-1]["step"] if self.metrics.rows else None
         if stop.signal is None and last_eval != self.step:
             self._evaluate(bar, t_start)  # the final policy is always evaluated
-        return learn_steps, learn_time
+        return learn_steps, learn_time, learn_cpu
 
     def _title(self) -> str:
         return f"{self.td3.algo.upper()} on {self.cfg.env_id} (seed {self.cfg.seed})"

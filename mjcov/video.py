@@ -23,6 +23,7 @@ from typing import Any, BinaryIO, Literal
 
 import numpy as np
 
+from mjcov import names
 from mjcov.config import check_range
 from mjcov.overlay import draw_overlay
 from mjcov.render import (CAMERA_MODES, MAX_SIDE, MIN_SIDE, TRAIL_TOLERANCE_PX, TopDownRenderer,
@@ -44,7 +45,8 @@ class RenderConfig:
     """What to roll out and how to film it (mjcov-render's options)."""
 
     checkpoint: str | None = None
-    """A checkpoint written by mjcov-train: its learned policy is filmed."""
+    """A checkpoint written by mjcov-train: its learned policy is filmed (default, without
+    --policy: the shipped assets/checkpoints/td3_grid40.pt)."""
     policy: str | None = None
     """A non-learned policy to film instead of a checkpoint: random, or a registered planner."""
     out: str = "coverage.mp4"
@@ -70,8 +72,10 @@ class RenderConfig:
 
     def __post_init__(self) -> None:
         if self.checkpoint is None and self.policy is None:
-            raise ValueError("nothing to film: give --checkpoint PATH or --policy NAME "
-                             "(e.g. --policy random)")
+            if not names.SHIPPED_CHECKPOINT.exists():
+                raise ValueError("nothing to film: give --checkpoint PATH or --policy NAME "
+                                 "(e.g. --policy random)")
+            object.__setattr__(self, "checkpoint", str(names.SHIPPED_CHECKPOINT))
         if self.checkpoint is not None and self.policy is not None:
             raise ValueError(f"give --checkpoint or --policy, not both (got checkpoint="
                              f"{self.checkpoint!r}, policy={self.policy!r})")

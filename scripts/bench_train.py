@@ -2,8 +2,10 @@
 """Training throughput of mjcov-train against Stable-Baselines3 TD3, on the same env.
 
 Counts env steps per second after learning starts, each with one update (batch and widths
-matched, evaluation excluded). Every measurement runs in a fresh subprocess, and the
-variants alternate within each repetition, so drift on a shared machine hits all alike.
+matched, evaluation excluded), in wall time and per CPU-second of the process (with one
+thread the latter hardly depends on other processes: use --threads 1 on a busy machine).
+Every measurement runs in a fresh subprocess, and the variants alternate within each
+repetition, so drift on a shared machine hits all alike.
 Prints a table and one JSON line; medians over --reps repetitions.
 
     python scripts/bench_train.py                        # MjCoverage-v0 defaults
@@ -46,7 +48,8 @@ def run_mjcov(args: argparse.Namespace, obs_matmul: str) -> dict[str, float]:
     import torch
 
     threads = f"auto:{torch.get_num_threads()}" if not args.threads else args.threads
-    return {"steps_per_s": result.learn_steps / result.learn_seconds, "threads": threads}
+    return {"steps_per_s": result.learn_steps / result.learn_seconds,
+            "steps_per_cpu_s": result.learn_steps / result.learn_cpu_seconds, "threads": threads}
 
 
 def run_sb3(args: argparse.Namespace) -> dict[str, float]:
@@ -63,11 +66,11 @@ def run_sb3(args: argparse.Namespace) -> dict[str, float]:
         torch.set_num_threads(args.threads)
 
     class Clock(BaseCallback):
-        start = 0.0
+        start = cpu_start = 0.0
 
         def _on_step(self) -> bool:
             if self.num_timesteps == args.learning_starts:
-                self.start = time.perf_counter()
+                self.start, self.cpu_start = time.perf_counter(), time.process_time()
             return True
 
     env = gym.make(args.env_id)
@@ -82,6 +85,7 @@ def run_sb3(args: argparse.Namespace) -> dict[str, float]:
     clock = Clock()
     model.learn(args.learning_starts + args.steps, callback=clock)
     return {"steps_per_s": args.steps / (time.perf_counter() - clock.start),
+            "steps_per_cpu_s": args.steps / (time.process_time() - clock.cpu_start),
             "threads": torch.get_num_threads()}
 
 
@@ -170,6 +174,7 @@ def measure(args: argparse.Namespace) -> dict[str, dict]:
             rate = results[v][-1]["steps_per_s"]
             print(f"rep {rep + 1}/{args.reps} {v:11s} {rate:8.1f} steps/s", file=sys.stderr)
     return {v: {"median_steps_per_s": statistics.median(r["steps_per_s"] for r in rs),
+                "median_steps_per_cpu_s": statistics.median(r["steps_per_cpu_s"] for r in rs),
                 "all": [round(r["steps_per_s"], 2) for r in rs], "threads": rs[0]["threads"]}
             for v, rs in results.items()}
 
@@ -179,10 +184,14 @@ def report(args: argparse.Namespace, summary: dict[str, dict], extra: dict) -> N
     base = summary.get("sb3", {}).get("median_steps_per_s")
     print(f"\n{args.env_id}: {args.steps} steps with updates after {args.learning_starts} random, "
           f"batch {args.batch_size}, {args.width}x{args.width}, {args.reps} reps (median)")
-    print(f"{'variant':12s} {'steps/s':>9s} {'vs sb3':>7s} {'threads':>7s}")
+    cpu_base = summary.get("sb3", {}).get("median_steps_per_cpu_s")
+    print(f"{'variant':12s} {'steps/s':>9s} {'vs sb3':>7s} {'steps/cpu-s':>12s} {'vs sb3':>7s} "
+          f"{'threads':>7s}")
     for v, s in summary.items():
         ratio = f"{s['median_steps_per_s'] / base:.2f}x" if base else "-"
-        print(f"{v:12s} {s['median_steps_per_s']:9.1f} {ratio:>7s} {s['threads']!s:>7s}")
+        cpu_ratio = f"{s['median_steps_per_cpu_s'] / cpu_base:.2f}x" if cpu_base else "-"
+        print(f"{v:12s} {s['median_steps_per_s']:9.1f} {ratio:>7s} "
+              f"{s['median_steps_per_cpu_s']:12.1f} {cpu_ratio:>7s} {s['threads']!s:>7s}")
     print(json.dumps({"env_id": args.env_id, "steps": args.steps,
                       "learning_starts": args.learning_starts, "batch_size": args.batch_size,
                       "width": args.width, "reps": args.reps, "device": args.device,
