@@ -167,7 +167,8 @@ def test_grid_500_resets_and_steps():
     ({"render_mode": "ansi"}, "render_mode"), ({"bogus": 1}, "bogus"),
 ])
 def test_bad_arguments_fail_at_make_time(kwargs, name):
-    with pytest.raises(ValueError, match=name):
+    with warnings.catch_warnings(), pytest.raises(ValueError, match=name):
+        warnings.simplefilter("ignore")  # gymnasium warns about an unknown render_mode first
         make(**kwargs)
 
 
