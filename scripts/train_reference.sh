@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md).
 #
-# This session's run: the command below, stopped by SIGTERM twice to free the shared
-# 2 cores for benchmarks and continued with --resume each time (resume restores the
-# step count, networks, optimisers, RNG states and the replay buffer), for about 55
-# minutes of wall time in all on 2 busy vCPUs. The policy it gives is weak (see
+# This session's run: the command below, stopped by SIGTERM to free the shared 2 cores
+# for benchmarks and continued with `mjcov-train --resume runs/td3-a/latest.pt` twice
+# (resume restores the step count, networks, optimisers, RNG states and the replay
+# buffer), then stopped for good at step 56,311 after about 55 minutes of wall time on
+# 2 busy vCPUs. Its best.pt (step 20,000) is the shipped file. The policy is weak (see
 # docs/learning.md): it exists so that mjcov-render works out of the box.
 set -euo pipefail
 cd "$(dirname "$0")/.."
