@@ -226,3 +226,26 @@ def test_render_sizes_are_checked():
     with pytest.raises(ValueError, match="out of range"):
         TopDownRenderer(env.unwrapped.model, 0, 48)
     env.close()
+
+
+def test_default_films_the_shipped_policy(tmp_path, gl):
+    from mjcov import names
+
+    assert names.SHIPPED_CHECKPOINT.exists(), "the shipped policy is missing from assets/"
+    out = tmp_path / "shipped.mp4"
+    r = _cli("--out", str(out), "--max-steps", "5", "--width", "64", "--height", "64",
+             cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert len(_decode(out)) == 6
+
+
+def test_exported_policy_loads_and_is_small(tmp_path):
+    src = _write_checkpoint(tmp_path / "full.pt")
+    dst = tmp_path / "slim.pt"
+    r = subprocess.run([sys.executable, str(Path(__file__).parent.parent / "scripts" /
+                        "export_policy.py"), str(src), str(dst)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    slim = checkpoint.load(dst)
+    assert set(slim["networks"]) == {"actor"} and dst.stat().st_size < src.stat().st_size
+    policy = load_checkpoint_policy(dst)
+    assert policy.act(np.zeros(int(slim["obs_dim"]), np.float32), {}).shape == (2,)
