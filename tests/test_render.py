@@ -194,7 +194,7 @@ def _bad_inputs(tmp: Path) -> dict[str, list[str]]:
         "odd height": ["--policy", "random", "--height", "121"],
         "not an mp4": ["--policy", "random", "--out", "x.avi"],
         "unknown policy": ["--policy", "nope", *small],
-        "no policy": [*small],
+        "both sources": ["--policy", "random", "--checkpoint", "x.pt", *small],
         "bad camera": ["--policy", "random", "--camera", "side"],
         "grid size": ["--policy", "random", "--grid-size", "3"],
     }
