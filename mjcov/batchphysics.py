@@ -36,15 +36,17 @@ class BatchPhysics:
             env = self.envs[i]
             mujoco.mj_getState(env.model, env.data, self.batch.state[i], _STATE)
         self.batch.forward(ids=ids)
+        self._ctrl = self.batch.bind("ctrl")
 
     def step(self, controls: dict[int, tuple[float, float]]) -> dict[int, bool]:
         """Step the worlds in ``controls`` by their frame skip; world -> diverged."""
         ids = sorted(controls)
         marks = {i: self.envs[i].sim.set_controls(*controls[i]) for i in ids}
-        for i in ids:  # the controls are part of each simulation's state row
-            env = self.envs[i]
-            mujoco.mj_getState(env.model, env.data, self.batch.state[i], _STATE)
-        self.batch.step(ids=ids, nstep=self.envs[0].frame_skip)
+        ctrl = self._ctrl
+        for i in ids:  # the state rows hold the rest: each step ends by copying them out
+            ctrl[i] = self.envs[i].data.ctrl
+        self.batch.step(ids=ids if len(ids) < len(self.envs) else None,
+                        nstep=self.envs[0].frame_skip)
         out = {}
         for i in ids:
             env = self.envs[i]
