@@ -7,15 +7,14 @@ goes to a separate ``.npz`` (read with ``allow_pickle=False``) that the checkpoi
 
 from __future__ import annotations
 
-import os
-import secrets
 import warnings
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 import numpy as np
 import torch
+
+from mjcov.atomic import atomic_write
 
 FORMAT = "mjcov-checkpoint"
 """The marker every mjcov checkpoint carries under the key "format"."""
@@ -32,34 +31,18 @@ class CheckpointError(Exception):
     """A checkpoint that is missing, unreadable, foreign or does not fit; one-line message."""
 
 
-def _atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> None:
-    """Write via a temporary file in the same folder and os.replace: never a torn file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save(path: str | Path, payload: dict[str, Any]) -> Path:
     """Atomically save ``payload`` (plain data and tensors), stamped with the format marker."""
     path = Path(path)
     stamped = {"format": FORMAT, "format_version": FORMAT_VERSION, **payload}
-    _atomic_write(path, lambda f: torch.save(stamped, f))
+    atomic_write(path, lambda f: torch.save(stamped, f))
     return path
 
 
 def save_replay(path: str | Path, state: dict[str, np.ndarray]) -> Path:
     """Atomically save a replay buffer's state_dict as an uncompressed .npz."""
     path = Path(path)
-    _atomic_write(path, lambda f: np.savez(f, **state))
+    atomic_write(path, lambda f: np.savez(f, **state))
     return path
 
 

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+from mjcov.atomic import atomic_write_text
 from mjcov.config import check_range
 
 RESULTS_JSON = "results.json"
@@ -183,9 +182,4 @@ def _run_ray(jobs: list, address: str | None, progress) -> list[dict[str, Any]]:
 
 def write_json(records: list[dict[str, Any]], path: Path) -> Path:
     """Write the records atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(records, f, indent=1)
-    os.replace(tmp, path)
-    return path
+    return atomic_write_text(path, json.dumps(records, indent=1))

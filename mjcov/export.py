@@ -7,13 +7,13 @@ each a named node, in metres with z up (glTF viewers show y up; the scene is rot
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
 from mjcov import names
+from mjcov.atomic import atomic_write
 from mjcov.worldgen import Layout
 
 COLOURS = {"floor": (200, 200, 190, 255), "wall": (90, 97, 115, 255),
@@ -57,14 +57,5 @@ def world_scene(layout: Layout) -> trimesh.Scene:
 
 def export_glb(layout: Layout, path: str | os.PathLike) -> Path:
     """Write the layout to ``path`` as GLB, atomically (temp file, then rename)."""
-    path = Path(path)
     data = world_scene(layout).export(file_type="glb")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda f: f.write(data))

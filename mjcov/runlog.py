@@ -6,10 +6,11 @@ import csv
 import datetime
 import json
 import math
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+from mjcov.atomic import atomic_write_text
 
 CONFIG_FILE = "config.json"
 """The run's configurations, as JSON."""
@@ -40,11 +41,8 @@ def default_run_dir(algo: str, root: str | Path = RUNS_DIR) -> Path:
 
 def write_config(run_dir: Path, configs: Mapping[str, Any]) -> Path:
     """config.json: one JSON object per configuration (plain data)."""
-    path = run_dir / CONFIG_FILE
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(configs, indent=2, sort_keys=True, default=str) + "\n")
-    os.replace(tmp, path)
-    return path
+    return atomic_write_text(run_dir / CONFIG_FILE,
+                             json.dumps(configs, indent=2, sort_keys=True, default=str) + "\n")
 
 
 class MetricsLog:
