@@ -20,7 +20,7 @@ from mjcov.config import check_range
 
 RESULTS_JSON = "results.json"
 """File of the per-episode records in the output directory."""
-EPISODE_FIELDS = ("policy", "seed", "grid_size", "known_map", "coverage", "path_length_m",
+EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage", "path_length_m",
                   "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
                   "t99_steps", "lower_bound_m", "length_ratio", "terminated")
 """Keys of every episode record."""
@@ -48,6 +48,8 @@ class EvalConfig:
     """Ray cluster address (None starts or joins a local Ray instance)."""
     max_steps: int | None = None
     """Cap on env steps per episode (None: the env's own time limit)."""
+    rerun: bool = False
+    """Rerun episodes already recorded in OUT/results.json (default: keep them, run the rest)."""
 
     def __post_init__(self) -> None:
         check_range("workers", self.workers, 1, 256, integer=True)
@@ -123,7 +125,7 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
     steps_cov = [(s, c) for s, c, _ in curve]
     keep = curve[:: max(1, len(curve) // CURVE_POINTS)] + [curve[-1]]
     extra = {"path": [[round(x, 3), round(y, 3)] for x, y in path]} if keep_path else {}
-    return extra | {"policy": label, "seed": seed, "grid_size": grid_size,
+    return extra | {"policy": label, "spec": spec, "seed": seed, "grid_size": grid_size,
             "known_map": bool(getattr(getattr(policy, "planner", None), "known_map", False)),
             "coverage": info["coverage"], "path_length_m": info["path_length"],
             "planning_time_s": thinking, "steps": info["steps"], "overlap": info["overlap"],
@@ -139,32 +141,64 @@ def _run(job: tuple[str, int, int, int | None, bool]) -> dict[str, Any]:
     return run_episode(spec, grid, seed, max_steps, keep_path=keep_path)
 
 
-def run_all(cfg: EvalConfig, progress=None) -> list[dict[str, Any]]:
+def episode_key(rec: dict[str, Any]) -> tuple[str, int, int]:
+    """(policy spec, grid size, seed): what identifies an episode across runs."""
+    return rec.get("spec", rec["policy"]), rec["grid_size"], rec["seed"]
+
+
+def load_records(path: Path) -> list[dict[str, Any]]:
+    """Records of an earlier (possibly interrupted) run; [] where there is none."""
+    if not path.exists():
+        return []
+    try:
+        records = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not a results file ({exc}); move it away or pass --rerun") from None
+    if not isinstance(records, list):
+        raise ValueError(f"{path}: expected a list of episode records; move it away or pass --rerun")
+    return records
+
+
+def run_all(cfg: EvalConfig, progress=None, save: Path | None = None) -> list[dict[str, Any]]:
     """Run every episode of ``cfg``; ``progress`` (tqdm-like) is advanced per episode.
 
-    The first seed's episodes keep their path, for the shared-map figure."""
-    first = parse_seeds(cfg.seeds)[0]
-    jobs = [(p, g, s, cfg.max_steps, s == first) for p, g, s in cfg.episodes()]
+    With ``save``, the records already there are kept (unless ``cfg.rerun``), only the
+    missing episodes run, and the file is rewritten after each one, so that an interrupted
+    evaluation loses at most the episodes in flight. The first seed's episodes keep their
+    path, for the shared-map figure."""
     for spec in cfg.policy:  # fail fast, in this process, on a bad policy
         make_policy(spec, 0)
-    if cfg.backend == "ray":
-        return _run_ray(jobs, cfg.address, progress)
-    records = []
-    if cfg.workers == 1:
-        for job in jobs:
-            records.append(_run(job))
-            progress and progress.update(1)
-        return records
-    import multiprocessing as mp
-
-    with mp.get_context("spawn").Pool(cfg.workers) as pool:
-        for rec in pool.imap_unordered(_run, jobs):
-            records.append(rec)
-            progress and progress.update(1)
+    first = parse_seeds(cfg.seeds)[0]
+    records = [] if (save is None or cfg.rerun) else load_records(save)
+    done = {episode_key(r) for r in records}
+    jobs = [(p, g, s, cfg.max_steps, s == first) for p, g, s in cfg.episodes()
+            if (p, g, s) not in done]
+    if progress is not None and len(jobs) < len(cfg.episodes()):
+        progress.update(len(cfg.episodes()) - len(jobs))
+    for rec in _results(cfg, jobs):
+        records.append(rec)
+        if save is not None:
+            write_json(records, save)
+        progress and progress.update(1)
     return sorted(records, key=lambda r: (r["policy"], r["grid_size"], r["seed"]))
 
 
-def _run_ray(jobs: list, address: str | None, progress) -> list[dict[str, Any]]:
+def _results(cfg: EvalConfig, jobs: list):
+    """Records of ``jobs`` as they finish, on the configured backend."""
+    if not jobs:
+        return
+    if cfg.backend == "ray":
+        yield from _run_ray(jobs, cfg.address)
+    elif cfg.workers == 1:
+        yield from map(_run, jobs)
+    else:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(min(cfg.workers, len(jobs))) as pool:
+            yield from pool.imap_unordered(_run, jobs)
+
+
+def _run_ray(jobs: list, address: str | None):
     try:
         import ray
     except ImportError:
@@ -172,12 +206,9 @@ def _run_ray(jobs: list, address: str | None, progress) -> list[dict[str, Any]]:
     ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     remote = ray.remote(_run)
     pending = [remote.remote(job) for job in jobs]
-    records = []
     while pending:
         done, pending = ray.wait(pending)
-        records += ray.get(done)
-        progress and progress.update(len(done))
-    return sorted(records, key=lambda r: (r["policy"], r["grid_size"], r["seed"]))
+        yield from ray.get(done)
 
 
 def write_json(records: list[dict[str, Any]], path: Path) -> Path:

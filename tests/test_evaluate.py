@@ -77,3 +77,25 @@ def test_ray_backend_matches_local():
         ray.shutdown()
     for a, b in zip(local, remote):
         assert a["coverage"] == b["coverage"] and a["path_length_m"] == b["path_length_m"]
+
+
+def test_resume_keeps_recorded_episodes_and_runs_the_rest(tmp_path):
+    save = tmp_path / "results.json"
+    first = run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=10, workers=1), save=save)
+    assert len(json.loads(save.read_text())) == 1
+    marked = dict(first[0], path_length_m=-1.0)  # a marker: a rerun would overwrite it
+    save.write_text(json.dumps([marked]))
+    both = run_all(EvalConfig(policy=("random",), seeds="1000-1001", max_steps=10, workers=1),
+                   save=save)
+    assert [r["seed"] for r in both] == [1000, 1001] and both[0]["path_length_m"] == -1.0
+    assert len(json.loads(save.read_text())) == 2
+    fresh = run_all(EvalConfig(policy=("random",), seeds="1000-1001", max_steps=10, workers=1,
+                               rerun=True), save=save)
+    assert fresh[0]["path_length_m"] >= 0.0
+
+
+def test_resume_refuses_a_file_that_is_not_results(tmp_path):
+    save = tmp_path / "results.json"
+    save.write_text("{not json")
+    with pytest.raises(ValueError, match="not a results file"):
+        run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=5, workers=1), save=save)

@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from tqdm import tqdm
 
-    from mjcov.evaluate import RESULTS_JSON, EvalConfig, run_all, write_json
+    from mjcov.evaluate import RESULTS_JSON, EvalConfig, run_all
     from mjcov.report import write_report
     from mjcov.rollout import PolicyError
 
@@ -41,11 +41,10 @@ def main(argv: list[str] | None = None) -> int:
         out = Path(cfg.out)
         out.mkdir(parents=True, exist_ok=True)
         with tqdm(total=len(cfg.episodes()), desc="episodes", unit="ep") as bar:
-            records = run_all(cfg, bar)
+            records = run_all(cfg, bar, save=out / RESULTS_JSON)
     except (ValueError, PolicyError, OSError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
-    write_json(records, out / RESULTS_JSON)
     from mjcov.config import WorldConfig
 
     paths = write_report(records, out, WorldConfig().cell_size)
