@@ -77,11 +77,17 @@ class RewardConfig:
     """Weight of the distance driven d(s_t, s_{t-1}) in metres (the paper's beta)."""
     collision_penalty: float = 0.5
     """Penalty for each env step that ends with the chassis touching a wall or a box."""
+    collision_onset_penalty: float = 0.0
+    """Shaping: penalty for each new contact (a step in contact after one without)."""
+    area_weight: float = 0.0
+    """Shaping: reward per m² of newly covered floor, the same at every map size (0: off)."""
+    time_penalty: float = 0.0
+    """Shaping: penalty per env step, so that standing still costs (0: off)."""
 
     def __post_init__(self) -> None:
-        check_range("alpha", self.alpha, 0.0, 1e6)
-        check_range("beta", self.beta, 0.0, 1e6)
-        check_range("collision_penalty", self.collision_penalty, 0.0, 1e6)
+        for name in ("alpha", "beta", "collision_penalty", "collision_onset_penalty",
+                     "area_weight", "time_penalty"):
+            check_range(name, getattr(self, name), 0.0, 1e6)
 
 
 @dataclass(frozen=True)

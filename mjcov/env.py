@@ -57,7 +57,9 @@ class CoverageEnv(gym.Env):
     ``reward_coverage = alpha * (C_t - C_{t-1})`` (C: covered fraction of the reachable
     free area), ``reward_distance = -beta * d`` (metres driven this step), and
     ``reward_collision = -collision_penalty`` on each step that ends with the chassis
-    touching a wall or a box.
+    touching a wall or a box, minus ``collision_onset_penalty`` on a step whose contact
+    began then. Shaping terms, 0 by default: ``reward_area = area_weight * (new floor in
+    m²)`` (the same at every map size) and ``reward_time = -time_penalty`` per step.
 
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed
@@ -121,8 +123,8 @@ class CoverageEnv(gym.Env):
         self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size)
         self.ring = Ring(self.model, self.data, cfg.num_rangefinders, cfg.max_range)
         self.footprint = Footprint(self.model, self.data, self.robot.radius, c, n)
-        w = 2.0 * self.robot.radius
-        self.max_episode_steps = math.ceil(cfg.time_limit_factor * self.layout.reachable_area
+        w, self._area = 2.0 * self.robot.radius, self.layout.reachable_area
+        self.max_episode_steps = math.ceil(cfg.time_limit_factor * self._area
                                            / (w * self.robot.max_speed * cfg.control_period))
         self.steps, self.path_length, self.collisions, self._touching = 0, 0.0, 0, False
         self._action = (0.0, 0.0)
@@ -156,11 +158,14 @@ class CoverageEnv(gym.Env):
         dist = 0.0 if unstable else math.hypot(x - x0, y - y0)
         self.path_length += dist
         touching = self.sim.in_contact()
-        self.collisions += touching and not self._touching
+        onset = touching and not self._touching
+        self.collisions += onset
         self._touching = touching
         self._sense()
         self.steps += 1
-        terms = reward_terms(self.config.reward, self.grid.coverage - before, dist, touching)
+        gain = self.grid.coverage - before
+        terms = reward_terms(self.config.reward, gain, dist, touching, onset,
+                             gain * self._area)
         terminated = (self.grid.coverage >= self.config.coverage_goal
                       or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
         truncated = unstable or self.steps >= self.max_episode_steps

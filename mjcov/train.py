@@ -55,6 +55,9 @@ class TrainConfig:
     """Gymnasium id of the env; the environment options apply to MjCoverage-v0 only."""
     learning_starts: int = 25_000
     """Env steps of uniformly random actions before the first update (Fujimoto's 25k)."""
+    utd_ratio: float = 1.0
+    """Gradient updates per env step after learning_starts (the update-to-data ratio; 1 is
+    Fujimoto's; 0.25: one update every 4 env steps, ~4x the env steps per second on CPU)."""
     eval_every: int = 10_000
     """Evaluate (and write latest.pt, metrics.csv, curves.png) every this many env steps."""
     eval_episodes: int = 5
@@ -79,6 +82,7 @@ class TrainConfig:
         check_range("total_steps", self.total_steps, 1, 10**12, integer=True)
         check_range("seed", self.seed, 0, 2**63 - 1, integer=True)
         check_range("learning_starts", self.learning_starts, 0, 10**12, integer=True)
+        check_range("utd_ratio", self.utd_ratio, 0.01, 64.0)
         check_range("eval_every", self.eval_every, 1, 10**12, integer=True)
         check_range("eval_episodes", self.eval_episodes, 1, 10_000, integer=True)
         if self.eval_max_steps is not None:
@@ -184,7 +188,8 @@ class Trainer:
             t0, c0 = time.perf_counter(), time.process_time()
             obs = self._collect(obs)
             if self._learning():
-                self._update()
+                while self.updates < self._updates_due():
+                    self._update()
                 learn_steps += 1
                 learn_time += time.perf_counter() - t0
                 learn_cpu += time.process_time() - c0
@@ -208,6 +213,12 @@ class Trainer:
         """Updates run once learning_starts steps are done and the buffer holds as many."""
         ls = self.cfg.learning_starts
         return self.step >= ls and len(self.replay) >= min(ls, self.replay.capacity)
+
+    def _updates_due(self) -> int:
+        """Updates owed by now: utd_ratio per env step since learning started (at least one
+        at the first learning step), so that a resumed run keeps the same schedule."""
+        since = self.step - max(self.cfg.learning_starts, 1)
+        return int(since * self.cfg.utd_ratio) + 1
 
     def _collect(self, obs: np.ndarray) -> np.ndarray:
         """One env step: random before learning_starts, then actor + Gaussian noise."""

@@ -65,9 +65,14 @@ def test_same_seed_same_world_and_trajectory():
     assert not np.array_equal(b1, b3)
 
 
-def test_reward_terms_sum_info_keys_and_monotone_coverage():
-    env = make()
+SHAPED = dict(area_weight=50.0, time_penalty=0.05, collision_onset_penalty=2.0)
+
+
+@pytest.mark.parametrize("kwargs", [{}, SHAPED], ids=["paper", "shaped"])
+def test_reward_terms_sum_info_keys_and_monotone_coverage(kwargs):
+    env = make(**kwargs)
     obs, info = env.reset(seed=1)
+    area = env.unwrapped.layout.reachable_area
     assert INFO_KEYS <= set(info)
     rng = np.random.default_rng(0)
     last = info["coverage"]
@@ -76,6 +81,10 @@ def test_reward_terms_sum_info_keys_and_monotone_coverage():
         obs, r, te, tr, info = env.step(action)
         assert INFO_KEYS <= set(info)
         assert r == pytest.approx(sum(info[k] for k in TERMS), abs=1e-12)
+        if kwargs:  # new floor in m² is the coverage gain times the reachable area
+            assert info["reward_area"] / 50.0 == pytest.approx(
+                info["reward_coverage"] / 100.0 * area, abs=1e-12)
+            assert info["reward_time"] == -0.05
         assert 0.0 <= info["coverage"] <= 1.0 and info["coverage"] >= last
         assert env.observation_space.contains(obs)
         last = info["coverage"]

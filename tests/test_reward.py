@@ -23,3 +23,27 @@ def test_no_contact_no_penalty():
 def test_bad_weight_is_rejected():
     with pytest.raises(ValueError, match="beta"):
         RewardConfig(beta=-1.0)
+
+
+def test_shaping_terms_on_hand_computed_values():
+    cfg = RewardConfig(alpha=0.0, beta=0.0, collision_penalty=0.1, collision_onset_penalty=2.0,
+                       area_weight=50.0, time_penalty=0.05)
+    t = reward_terms(cfg, coverage_gain=0.001, distance=0.03, in_contact=True, new_contact=True,
+                     new_area=0.01)
+    assert t["reward_area"] == pytest.approx(0.5)
+    assert t["reward_collision"] == pytest.approx(-2.1)
+    assert t["reward_time"] == pytest.approx(-0.05)
+    assert t["reward_coverage"] == 0.0 and t["reward_distance"] == 0.0
+    still = reward_terms(cfg, 0.0, 0.0, in_contact=True, new_contact=False)
+    assert still["reward_collision"] == pytest.approx(-0.1)
+
+
+def test_shaping_is_off_by_default():
+    t = reward_terms(RewardConfig(), 0.0, 0.0, in_contact=False, new_contact=False, new_area=1.0)
+    assert t["reward_area"] == 0.0 and t["reward_time"] == 0.0
+
+
+@pytest.mark.parametrize("name", ["collision_onset_penalty", "area_weight", "time_penalty"])
+def test_bad_shaping_weight_is_rejected(name):
+    with pytest.raises(ValueError, match=name):
+        RewardConfig(**{name: float("nan")})

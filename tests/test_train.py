@@ -112,6 +112,16 @@ def test_episode_ends_seeds_and_action_scaling(tmp_path: Path) -> None:
     np.testing.assert_allclose(buf.action[:n, 0] * 2, env.actions, atol=1e-6)  # [-1,1] -> [-2,2]
 
 
+@pytest.mark.parametrize("utd", [0.25, 1.0, 2.0])
+def test_utd_ratio_sets_the_number_of_updates(tmp_path: Path, utd: float) -> None:
+    cfg = TrainConfig(total_steps=60, learning_starts=20, utd_ratio=utd, eval_every=60,
+                      eval_episodes=1, eval_max_steps=2, buffer_size=100, out=str(tmp_path),
+                      **QUIET)
+    trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None)
+    trainer.run()
+    assert trainer.updates == int((60 - 20) * utd) + 1  # steps 20..60 inclusive learn
+
+
 def test_thread_tuner_keeps_the_faster_setting_and_follows_load_changes() -> None:
     import torch
 
