@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -38,7 +38,7 @@ class EvalConfig:
     """World seeds, as a range 'A-B' (inclusive) or a comma list; below 2**31 (held out)."""
     grid_size: tuple[int, ...] = (40,)
     """Grid sizes to evaluate at."""
-    out: str = "runs/eval"
+    out: str = field(default="runs/eval", metadata={"metavar": "DIR"})
     """Output directory for results.json, results.md and the plots."""
     workers: int = 2
     """Local worker processes."""

@@ -12,7 +12,7 @@ import dataclasses
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -49,7 +49,7 @@ class TrainConfig:
     """Env steps to train for (counted across resumes)."""
     seed: int = 0
     """Seed of the networks' init, exploration, replay sampling and training-map seeds."""
-    out: str | None = None
+    out: str | None = field(default=None, metadata={"metavar": "DIR"})
     """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder)."""
     env_id: str = mjcov.ENV_ID
     """Gymnasium id of the env; the environment options apply to MjCoverage-v0 only."""
@@ -68,7 +68,7 @@ class TrainConfig:
     """Replay capacity in transitions (float32 obs and next_obs: ~16.6 KB each at 2070 dims)."""
     save_replay: bool = True
     """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
-    resume: str | None = None
+    resume: str | None = field(default=None, metadata={"metavar": "CHECKPOINT"})
     """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay)."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where the networks run; auto: cuda when available."""

@@ -17,7 +17,7 @@ import secrets
 import subprocess
 import tempfile
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, Literal
 
@@ -44,12 +44,12 @@ TRAIL_MAX_SEGMENTS = 8000
 class RenderConfig:
     """What to roll out and how to film it (mjcov-render's options)."""
 
-    checkpoint: str | None = None
+    checkpoint: str | None = field(default=None, metadata={"metavar": "PATH"})
     """A checkpoint written by mjcov-train: its learned policy is filmed (default, without
     --policy: the shipped assets/checkpoints/td3_grid40.pt)."""
     policy: str | None = None
     """A non-learned policy to film instead of a checkpoint: random, or a registered planner."""
-    out: str = "coverage.mp4"
+    out: str = field(default="coverage.mp4", metadata={"metavar": "FILE"})
     """The MP4 file to write."""
     png: str | None = None
     """Also write the last frame as a PNG figure to this file."""

@@ -192,8 +192,10 @@ def test_cli_help_lists_the_options() -> None:
     r = cli("--help")
     assert r.returncode == 0
     for option in ("--total-steps", "--seed", "--out", "--algo", "--learning-starts",
-                   "--eval-every", "--eval-episodes", "--resume", "--device", "--grid-size"):
+                   "--eval-every", "--eval-episodes", "--resume", "--device", "--grid-size",
+                   "--utd-ratio", "--area-weight", "--time-penalty"):
         assert option in r.stdout
+    assert "--out DIR" in r.stdout and "--resume CHECKPOINT" in r.stdout  # named metavars
 
 
 @pytest.mark.parametrize("kind", ["missing", "empty", "corrupt", "foreign"])

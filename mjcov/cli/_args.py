@@ -3,6 +3,7 @@
 Each field becomes ``--kebab-case-name`` with its attribute docstring as help, so a
 config's documentation and its ``--help`` can never drift apart. Nested dataclass
 fields (EnvConfig.world, ...) are flattened: ``--grid-size``, not ``--world.grid-size``.
+A field's ``metadata={"metavar": "DIR"}`` names its value in ``--help``.
 """
 
 from __future__ import annotations
@@ -76,8 +77,10 @@ def add_config_args(parser: argparse.ArgumentParser, cls: type, title: str,
         default = _default(f)
         help_text = field_docs(owner).get(f.name, "")
         shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
+        kwargs = _parser_kwargs(tp, default) | ({"metavar": f.metadata["metavar"]}
+                                                if "metavar" in f.metadata else {})
         group.add_argument("--" + f.name.replace("_", "-"), dest=f.name, default=default,
-                           help=f"{help_text} (default: {shown})", **_parser_kwargs(tp, default))
+                           help=f"{help_text} (default: {shown})", **kwargs)
 
 
 def _owner(cls: type, path: tuple[str, ...]) -> type:
