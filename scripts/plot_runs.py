@@ -1,0 +1,54 @@
+"""Overlay the evaluation curves of several mjcov-train runs (e.g. TD3 against DDPG).
+
+    python scripts/plot_runs.py runs/td3-s0 runs/ddpg-s0 --out docs/img/td3_vs_ddpg.png
+
+Each run folder's metrics.csv gives one line per panel: evaluation coverage, path
+length, return and collisions against env steps. The label is the folder's name.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mjcov.runlog import METRICS_FILE, read_metrics
+
+PANELS = (("coverage", "coverage (%)", 100.0), ("path_length", "path (m)", 1.0),
+          ("return", "return", 1.0), ("collisions", "collisions", 1.0))
+"""(column, axis label, scale) of each panel."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("runs", nargs="+", type=Path, help="run folders written by mjcov-train")
+    p.add_argument("--out", type=Path, default=Path("runs.png"), metavar="FILE",
+                   help="the PNG to write (default: runs.png)")
+    a = p.parse_args(argv)
+    missing = [str(r) for r in a.runs if not (r / METRICS_FILE).is_file()]
+    if missing:
+        print(f"plot_runs: error: no {METRICS_FILE} in {', '.join(missing)}", file=sys.stderr)
+        return 2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
+    for run in a.runs:
+        rows = read_metrics(run / METRICS_FILE)
+        steps = [r["step"] for r in rows]
+        for ax, (key, label, scale) in zip(axes, PANELS):
+            ax.plot(steps, [scale * r[key] for r in rows], marker=".", label=run.name)
+            ax.set(xlabel="env steps", ylabel=label)
+            ax.grid(alpha=0.3)
+    axes[0].legend()
+    fig.tight_layout()
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(a.out, dpi=110)
+    print(f"plot_runs: {len(a.runs)} runs -> {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,31 @@
+"""scripts/plot_runs.py overlays run curves and refuses folders without metrics."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+from mjcov.runlog import MetricsLog
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "plot_runs.py"
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+
+
+def test_overlays_two_runs(tmp_path: Path) -> None:
+    for name in ("td3", "ddpg"):
+        (tmp_path / name).mkdir()
+        log = MetricsLog(tmp_path / name)
+        for step in (10, 20):
+            log.append({"step": step, "coverage": step / 100, "path_length": 1.0, "return": 2.0})
+    out = tmp_path / "both.png"
+    r = _run(str(tmp_path / "td3"), str(tmp_path / "ddpg"), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_missing_metrics_is_one_line(tmp_path: Path) -> None:
+    r = _run(str(tmp_path / "nothing"), "--out", str(tmp_path / "x.png"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == f"plot_runs: error: no metrics.csv in {tmp_path / 'nothing'}"
