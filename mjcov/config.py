@@ -90,6 +90,13 @@ class RewardConfig:
             check_range(name, getattr(self, name), 0.0, 1e6)
 
 
+POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame_skip",
+               "map_size", "map_scales")
+"""Env arguments a trained policy brings to evaluation and rendering: what it senses and
+what its actions do, and its map size as a default. The rest (obstacles, time limit, goal,
+reward) is the task, which the caller sets: the same for every policy compared."""
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Everything MjCoverage-v0 needs; ``EnvConfig.from_kwargs`` takes flat keyword args."""

@@ -33,8 +33,9 @@ class Policy(Protocol):
 
     Optional hooks: ``reset(env)``, called after every ``env.reset`` with the unwrapped
     env (a planner binds its view to it, as mjcov.planned.PlannerPolicy does);
-    ``env_kwargs`` (dict), the env arguments the policy was trained for; ``obs_layout``,
-    checked against the env's.
+    ``env_kwargs`` (dict), the env arguments the policy brings from its training
+    (mjcov.config.POLICY_ARGS: what it senses, not the task); ``obs_layout``, checked
+    against the env's.
     """
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray: ...
@@ -85,7 +86,8 @@ def load_checkpoint_policy(path: str | Path) -> Policy:
 
 
 class CheckpointPolicy:
-    """A trained actor: obs -> tanh MLP -> wheel torques; carries the env it was trained for."""
+    """A trained actor: obs -> tanh MLP -> wheel torques; carries the sensing arguments
+    of its training env (not its time limit, reward or obstacles: those are the task)."""
 
     def __init__(self, actor: Any, env_kwargs: dict[str, Any], obs_layout: dict,
                  path: Path) -> None:
@@ -117,7 +119,10 @@ class CheckpointPolicy:
                                              f"its actor ({type(exc).__name__}: {exc})") from None
         checkpoint.load_state(actor, state, path, "actor")
         actor.eval()
-        return cls(actor, dict(ckpt["env_kwargs"]), dict(ckpt["obs_layout"]), path)
+        from mjcov.config import POLICY_ARGS
+
+        carried = {k: v for k, v in dict(ckpt["env_kwargs"]).items() if k in POLICY_ARGS}
+        return cls(actor, carried, dict(ckpt["obs_layout"]), path)
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         import torch

@@ -3,6 +3,7 @@ one-line errors on bad input. Rendering needs OpenGL (MUJOCO_GL=egl through Mesa
 no context can be made these tests fail, with the reason, rather than skip."""
 
 import dataclasses
+from typing import Any
 import os
 import subprocess
 import sys
@@ -17,7 +18,7 @@ import torch
 import mjcov
 from mjcov import checkpoint
 from mjcov.agent import Actor, TD3Config
-from mjcov.config import EnvConfig, WorldConfig
+from mjcov.config import EnvConfig
 from mjcov.render import RenderError, TopDownRenderer, require_gl, simplify_path
 from mjcov.rollout import RandomPolicy, load_checkpoint_policy, make_env, rollout
 
@@ -44,9 +45,9 @@ def _cli(*args: str, cwd: Path, **env: str) -> subprocess.CompletedProcess:
                           text=True, timeout=120)
 
 
-def _write_checkpoint(path: Path, grid_size: int = 20) -> Path:
+def _write_checkpoint(path: Path, grid_size: int = 20, **task: Any) -> Path:
     """A real mjcov checkpoint (the trainer's format) whose actor always outputs DRIVE."""
-    env_kwargs = EnvConfig(world=WorldConfig(grid_size=grid_size)).to_kwargs()
+    env_kwargs = EnvConfig.from_kwargs(grid_size=grid_size, **task).to_kwargs()
     env = gym.make(mjcov.ENV_ID, **env_kwargs)
     layout = {k: (a, b, list(s)) for k, (a, b, s) in env.unwrapped.obs_layout.items()}
     obs_dim = env.observation_space.shape[0]
@@ -128,6 +129,19 @@ def test_checkpoint_sets_the_env_and_grid_size_overrides(tmp_path):
         env.close()
     np.testing.assert_allclose(policy.act(np.zeros(policy.actor.obs_layer.weight.shape[0],
                                                    np.float32), {}), DRIVE, rtol=1e-5)
+
+
+def test_checkpoint_brings_its_sensing_not_its_training_task(tmp_path):
+    path = _write_checkpoint(tmp_path / "c.pt", grid_size=14, max_range=1.5,
+                             time_limit_factor=0.5, area_weight=3.0, obstacle_density=0.1)
+    policy = load_checkpoint_policy(path)
+    env = make_env(policy).unwrapped
+    assert env.config.max_range == 1.5 and env.config.world.grid_size == 14
+    default = EnvConfig()
+    assert env.config.time_limit_factor == default.time_limit_factor
+    assert env.config.reward == default.reward
+    assert env.config.world.obstacle_density == default.world.obstacle_density
+    env.close()
 
 
 def test_rollout_records_every_covered_cell_once():
@@ -249,3 +263,13 @@ def test_exported_policy_loads_and_is_small(tmp_path):
     assert set(slim["networks"]) == {"actor"} and dst.stat().st_size <= src.stat().st_size
     policy = load_checkpoint_policy(dst)
     assert policy.act(np.zeros(int(slim["obs_dim"]), np.float32), {}).shape == (2,)
+
+
+def test_eval_gives_a_checkpoint_the_planners_time_limit(tmp_path):
+    from mjcov.env import CoverageEnv
+    from mjcov.evaluate import run_episode
+
+    path = _write_checkpoint(tmp_path / "c.pt", grid_size=12, time_limit_factor=0.2)
+    rec = run_episode(f"td3:{path}", 12, 5)
+    _, info = CoverageEnv(grid_size=12).reset(seed=5)
+    assert not rec["terminated"] and rec["steps"] == info["max_episode_steps"]
