@@ -1,14 +1,17 @@
-"""A native vector env: the physics of all its worlds stepped together, off the GIL.
+"""A native vector env: worlds stepped together, on every core.
 
-The physics (about 3/4 of an env step) of every world runs in one ``mujoco.batch`` call
-on MuJoCo's own C thread pool (mjcov.batchphysics); sensing, coverage and reward then
-finish each world in Python. Gymnasium's ``make_vec("MjCoverage-v0", num_envs=n)``
-builds it. Measured figures are in docs/benchmarks.md.
+The worlds are split between this process and worker processes (one per CPU by
+default), each stepping its share (mjcov.worlds): a Python process per share, because
+the serial Python part of a step (sensing, coverage, reward: about a third of it) is what
+limits one process, and threads share one GIL (docs/benchmarks.md). With one process,
+the physics of all worlds runs in one ``mujoco.batch`` call on MuJoCo's C threads.
+Gymnasium's ``make_vec("MjCoverage-v0", num_envs=n)`` builds it.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -16,8 +19,13 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from mjcov.batchphysics import BatchPhysics
 from mjcov.env import CoverageEnv
+from mjcov.worlds import Remote, Worlds, answer
+
+
+def _cpus() -> int:
+    """CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 class CoverageVectorEnv(gym.vector.VectorEnv):
@@ -26,67 +34,114 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
     After an episode ends, the next ``step`` resets that world (ignoring its action) and
     returns the first observation of the new episode with reward 0, as Gymnasium's own
     vector envs do by default. Sub-env ``i`` is seeded with ``seed + i``. Every world
-    steps exactly as a single CoverageEnv would (tested).
+    steps exactly as a single CoverageEnv would (tested), in whichever process.
+
+    ``processes`` (default: the number of CPUs, at most ``num_envs``): this process
+    steps the first share of the worlds, each worker process an equal share of the rest.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
 
-    def __init__(self, num_envs: int, num_threads: int | None = None, **kwargs: Any) -> None:
-        if not isinstance(num_envs, int) or num_envs < 1:
+    def __init__(self, num_envs: int, processes: int | None = None, **kwargs: Any) -> None:
+        if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} must be an integer >= 1")
+        procs = min(_cpus(), num_envs) if processes is None else processes
+        if not isinstance(procs, int) or isinstance(procs, bool) or not 1 <= procs <= num_envs:
+            raise ValueError(f"processes={processes!r} must be an integer in [1, {num_envs}]")
         self.num_envs = num_envs
-        self.envs = [CoverageEnv(**kwargs) for _ in range(num_envs)]
-        self.render_mode = self.envs[0].render_mode
-        self.single_observation_space = self.envs[0].observation_space
-        self.single_action_space = self.envs[0].action_space
+        sizes = [len(part) for part in np.array_split(np.arange(num_envs), procs)]
+        threads = 1 if procs > 1 else min(num_envs, _cpus())
+        self.local = Worlds(sizes[0], threads, kwargs)  # bad args fail here, in this process
+        self.remotes: list[Remote] = []
+        self.sizes = sizes
+        obs_dim = int(np.prod(self.local.envs[0].observation_space.shape))
+        try:
+            self.remotes = [Remote(n, obs_dim, kwargs) for n in sizes[1:]]
+        except BaseException:
+            self.close_extras()
+            raise
+        single = self.local.envs[0]
+        self.render_mode = single.render_mode
+        self.single_observation_space = single.observation_space
+        self.single_action_space = single.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        threads = num_threads or min(num_envs, os.cpu_count() or 1)
-        self.physics = BatchPhysics(self.envs, threads)
-        self._done = np.zeros(num_envs, dtype=bool)
+
+    @property
+    def envs(self) -> list[CoverageEnv]:
+        """The worlds of this process (the workers' live in their processes)."""
+        return self.local.envs
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         seeds = seed if isinstance(seed, list) else [
             None if seed is None else seed + i for i in range(self.num_envs)]
         if len(seeds) != self.num_envs:
             raise ValueError(f"reset got {len(seeds)} seeds for {self.num_envs} envs")
-        results = [env.reset(seed=s, options=options) for env, s in zip(self.envs, seeds)]
-        self.physics.load(list(range(self.num_envs)))
-        self._done[:] = False
-        infos: dict[str, Any] = {}
-        for i, (_, info) in enumerate(results):
-            infos = self._add_info(infos, info, i)
-        return np.stack([r[0] for r in results]), infos
+        parts = self._split(seeds)
+        for remote, part in zip(self.remotes, parts[1:]):
+            remote.send("reset", (part, options))
+        first, *rest = self._gather(lambda: self.local.reset(parts[0], options))
+        outs = [first] + [(r[0], r[4]) for r in rest]  # a worker answers as for a step
+        return np.concatenate([o[0] for o in outs]), self._infos(sum((o[1] for o in outs), []))
 
     def step(self, actions):
         actions = np.asarray(actions)
         if actions.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}; got {actions.shape}")
-        controls = {i: env.begin_step(actions[i])
-                    for i, env in enumerate(self.envs) if not self._done[i]}
-        unstable = self.physics.step(controls) if controls else {}
-        results, resets = [], []
-        for i, env in enumerate(self.envs):
-            if self._done[i]:
-                obs, info = env.reset()
-                results.append((obs, 0.0, False, False, info))
-                resets.append(i)
+        bad = np.flatnonzero(~np.isfinite(actions).all(axis=1))
+        if bad.size:  # checked before any world steps, so that none steps alone
+            i = int(bad[0])
+            raise ValueError(f"actions[{i}]={actions[i].tolist()} must be finite; "
+                             f"accepted: [-1, 1] each")
+        parts = self._split(actions)
+        for remote, part in zip(self.remotes, parts[1:]):
+            remote.step(part)
+        outs = self._gather(lambda: self.local.step(parts[0]))
+        obs, rew, term, trunc = (np.concatenate([o[k] for o in outs]) for k in range(4))
+        return obs, rew, term, trunc, self._infos(sum((o[4] for o in outs), []))
+
+    def _gather(self, local: Callable[[], Any]) -> list:
+        """Run ``local()`` here while the workers work: [its result, *the workers']."""
+        try:
+            outs = [local()]
+        finally:  # every worker's answer is read, even when this process failed
+            answers = [answer(r.results) for r in self.remotes]
+        for a in answers:
+            if isinstance(a, BaseException):
+                raise a
+        return outs + answers
+
+    def _split(self, items) -> list:
+        bounds = np.cumsum([0] + self.sizes)
+        return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+    def _infos(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
+        """Gymnasium's batched info dict (``key`` and its mask ``_key``), built per key
+        when every world reports the same flat keys (the common case), else per world."""
+        keys = infos[0].keys()
+        if any(i.keys() != keys for i in infos) or any(isinstance(v, dict) for v in infos[0].values()):
+            out: dict[str, Any] = {}
+            for n, info in enumerate(infos):
+                out = self._add_info(out, info, n)
+            return out
+        out, mask = {}, np.ones(self.num_envs, dtype=np.bool_)
+        for key, first in infos[0].items():
+            values = [i[key] for i in infos]
+            if isinstance(first, np.ndarray):
+                out[key] = np.stack(values).astype(first.dtype, copy=False)
+            elif type(first) in (int, float, bool) or isinstance(first, np.number):
+                out[key] = np.array(values, dtype=type(first))
             else:
-                results.append(env.finish_step(unstable[i]))
-        if resets:
-            self.physics.load(resets)
-        terminated = np.array([r[2] for r in results], dtype=bool)
-        truncated = np.array([r[3] for r in results], dtype=bool)
-        self._done = terminated | truncated
-        infos: dict[str, Any] = {}
-        for i, r in enumerate(results):
-            infos = self._add_info(infos, r[4], i)
-        return (np.stack([r[0] for r in results]), np.array([r[1] for r in results]),
-                terminated, truncated, infos)
+                out[key] = np.array(values + [None], dtype=object)[:-1]
+            out[f"_{key}"] = mask.copy()
+        return out
 
     def render(self):
-        return tuple(env.render() for env in self.envs)
+        for remote in self.remotes:
+            remote.send("render")
+        return tuple(self.local.render() + sum((r.receive() for r in self.remotes), []))
 
     def close_extras(self, **kwargs: Any) -> None:
-        for env in self.envs:
-            env.close()
+        for remote in self.remotes:
+            remote.close()
+        self.local.close()

@@ -92,7 +92,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--reps", type=int, default=5, help="repetitions per setting (median)")
     p.add_argument("--steps", type=int, default=1000, help="env steps per repetition")
-    p.add_argument("--num-envs", type=int, default=4, help="worlds in the vector env")
+    p.add_argument("--num-envs", type=int, default=8, help="worlds in the vector env")
     p.add_argument("--quick", action="store_true", help="3 reps of 200 steps")
     a = p.parse_args()
     reps, steps = (3, 200) if a.quick else (a.reps, a.steps)

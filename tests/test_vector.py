@@ -2,15 +2,17 @@
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import mjcov
 from mjcov.env import CoverageEnv
 from mjcov.vector import CoverageVectorEnv
 
 
-def test_vector_env_equals_single_envs_step_for_step():
+@pytest.mark.parametrize("processes", [1, 2])
+def test_vector_env_equals_single_envs_step_for_step(processes):
     n, steps = 3, 40
-    venv = CoverageVectorEnv(n)
+    venv = CoverageVectorEnv(n, processes=processes)
     obs, _ = venv.reset(seed=10)
     singles = [CoverageEnv() for _ in range(n)]
     first = [e.reset(seed=10 + i)[0] for i, e in enumerate(singles)]
@@ -39,4 +41,70 @@ def test_next_step_autoreset():
         if te.any():
             done_at = int(np.flatnonzero(te)[0])
     assert done_at is not None
+    venv.close()
+
+
+def test_batched_infos_match_gymnasiums_add_info():
+    venv = CoverageVectorEnv(3, processes=2, coverage_goal=0.02)
+    got = [venv.reset(seed=3)[1]]
+    singles = [CoverageEnv(coverage_goal=0.02) for _ in range(3)]
+    infos = [[e.reset(seed=3 + i)[1] for i, e in enumerate(singles)]]
+    done, mixed = [False] * 3, False
+    for _ in range(60):  # long enough for episode ends: reset and step infos mixed
+        got.append(venv.step(np.ones((3, 2), np.float32))[4])
+        row = []
+        for i, env in enumerate(singles):  # next-step autoreset, by hand
+            if done[i]:
+                row.append(env.reset()[1])
+                done[i], mixed = False, True
+            else:
+                _, _, te, tr, info = env.step(np.ones(2, np.float32))
+                row.append(info)
+                done[i] = te or tr
+        infos.append(row)
+    assert mixed
+    for batch, row in zip(got, infos):
+        want: dict = {}
+        for i, info in enumerate(row):
+            want = venv._add_info(want, info, i)
+        assert batch.keys() == want.keys()
+        for key in want:
+            np.testing.assert_array_equal(batch[key], want[key])
+            assert batch[key].dtype == want[key].dtype, key
+    venv.close()
+
+
+def test_bad_arguments_fail_in_the_calling_process():
+    with pytest.raises(ValueError, match="processes"):
+        CoverageVectorEnv(2, processes=3)
+    with pytest.raises(ValueError, match="grid_size"):
+        CoverageVectorEnv(2, processes=2, grid_size=1)
+
+
+def test_a_worker_error_is_raised_with_its_message_and_close_still_works():
+    venv = CoverageVectorEnv(2, processes=2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="actions must have shape"):
+        venv.step(np.zeros((3, 2), np.float32))
+    bad = np.zeros((2, 2), np.float32)
+    bad[1, 0] = np.nan
+    with pytest.raises(ValueError, match=r"actions\[1\]=\[nan, 0.0\] must be finite"):
+        venv.step(bad)
+    _, _, _, _, info = venv.step(np.zeros((2, 2), np.float32))
+    assert info["steps"].tolist() == [1, 1]  # no world stepped alone on the bad action
+    venv.unwrapped.remotes[0].send("no such command")  # the worker fails: raised here
+    with pytest.raises(RuntimeError, match="unknown command") as err:
+        venv.unwrapped.remotes[0].receive()
+    assert "worker process" in err.value.__notes__[0]
+    proc = venv.unwrapped.remotes[0].proc
+    venv.close()
+    assert not proc.is_alive()
+
+
+def test_render_returns_every_worlds_frame():
+    venv = gym.make_vec(mjcov.ENV_ID, num_envs=2, render_mode="rgb_array", width=32, height=32)
+    venv.reset(seed=0)
+    frames = venv.render()
+    assert len(frames) == 2 and all(f.shape == (32, 32, 3) for f in frames)
+    assert not np.array_equal(frames[0], frames[1])  # two different worlds
     venv.close()
