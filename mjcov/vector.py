@@ -56,7 +56,8 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         self.sizes = sizes
         obs_dim = int(np.prod(self.local.envs[0].observation_space.shape))
         try:
-            self.remotes = [Remote(n, obs_dim, kwargs) for n in sizes[1:]]
+            for n in sizes[1:]:
+                self.remotes.append(Remote(n, obs_dim, kwargs, tuple(self.remotes)))
         except BaseException:
             self.close_extras()
             raise

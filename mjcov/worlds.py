@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import pickle
+import signal
 import time
 from collections.abc import Callable
 from typing import Any
@@ -105,10 +106,17 @@ def _spin(conn) -> None:
         pass
 
 
-def _serve(conn, raws: dict[str, Any], num: int, obs_dim: int, kwargs: dict[str, Any]) -> None:
+def _serve(conn, parent_ends: list, raws: dict[str, Any], num: int, obs_dim: int,
+           kwargs: dict[str, Any]) -> None:
     """A worker process: runs its Worlds on commands from ``conn`` until 'close'.
 
-    Arrays travel through shared memory; only the info dicts go through the pipe."""
+    Arrays travel through shared memory; only the info dicts go through the pipe. Ctrl-C
+    is the parent's to handle (it closes the worker); a parent that dies closes the pipe,
+    and the worker ends quietly."""
+    for end in parent_ends:  # a forked child holds the parent's ends too: no EOF without this
+        end.close()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not a handler inherited from the parent
     try:
         worlds, io = Worlds(num, 1, kwargs), _views(raws, num, obs_dim)
     except BaseException as exc:  # reported to the parent, which raises it
@@ -116,8 +124,12 @@ def _serve(conn, raws: dict[str, Any], num: int, obs_dim: int, kwargs: dict[str,
         return
     conn.send(("ok", None))
     while True:
-        _spin(conn)
-        cmd, arg = conn.recv()
+        try:
+            _spin(conn)
+            cmd, arg = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            worlds.close()
+            return
         try:
             if cmd == "close":
                 worlds.close()
@@ -150,7 +162,9 @@ def _portable(exc: BaseException) -> BaseException:
 class Remote:
     """Worlds in a worker process: a pipe for commands and infos, shared arrays for the rest."""
 
-    def __init__(self, num: int, obs_dim: int, kwargs: dict[str, Any]) -> None:
+    def __init__(self, num: int, obs_dim: int, kwargs: dict[str, Any],
+                 others: tuple["Remote", ...] = ()) -> None:
+        """``others``: the workers started before this one, whose pipe ends it closes."""
         # fork where there is one: spawn would re-import the user's __main__, which breaks
         # scripts without an ``if __name__ == "__main__"`` guard. The child only builds
         # its own worlds; it uses nothing of the parent's threads.
@@ -159,7 +173,8 @@ class Remote:
                 for name, dtype, width in _SHARED}
         self.io = _views(raws, num, obs_dim)
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, raws, num, obs_dim, kwargs),
+        ends = [self.conn, *(r.conn for r in others)]
+        self.proc = ctx.Process(target=_serve, args=(child, ends, raws, num, obs_dim, kwargs),
                                 daemon=True, name="mjcov-vector-worker")
         self.proc.start()
         child.close()

@@ -108,3 +108,28 @@ def test_render_returns_every_worlds_frame():
     assert len(frames) == 2 and all(f.shape == (32, 32, 3) for f in frames)
     assert not np.array_equal(frames[0], frames[1])  # two different worlds
     venv.close()
+
+
+def test_worker_ends_when_its_parent_is_gone():
+    import subprocess
+    import sys
+
+    code = ("import os, numpy as np, mjcov.vector as v\n"
+            "e = v.CoverageVectorEnv(2, processes=2); e.reset(seed=0)\n"
+            "print(e.remotes[0].proc.pid, flush=True)\n"
+            "os._exit(0)\n")  # no close(): the worker must notice and end by itself
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60)
+    pid = int(out.stdout.split()[0])
+    import os
+    import time
+
+    for _ in range(100):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        raise AssertionError(f"worker {pid} still running after its parent exited")
+    assert "Traceback" not in out.stderr
