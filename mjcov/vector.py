@@ -36,8 +36,12 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
     vector envs do by default. Sub-env ``i`` is seeded with ``seed + i``. Every world
     steps exactly as a single CoverageEnv would (tested), in whichever process.
 
-    ``processes`` (default: the number of CPUs, at most ``num_envs``): this process
-    steps the first share of the worlds, each worker process an equal share of the rest.
+    ``processes`` (default: the number of CPUs, at most ``num_envs``; 1 with a
+    ``render_mode``): this process steps the first share of the worlds, each worker
+    process an equal share of the rest. Workers are forked, except for rendering: a
+    forked process cannot make a GL context once its parent has one, so rendering
+    workers are spawned, and a script that asks for them needs the usual
+    ``if __name__ == "__main__":`` guard.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
@@ -45,7 +49,8 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
     def __init__(self, num_envs: int, processes: int | None = None, **kwargs: Any) -> None:
         if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} must be an integer >= 1")
-        procs = min(_cpus(), num_envs) if processes is None else processes
+        rendering = kwargs.get("render_mode") is not None
+        procs = (1 if rendering else min(_cpus(), num_envs)) if processes is None else processes
         if not isinstance(procs, int) or isinstance(procs, bool) or not 1 <= procs <= num_envs:
             raise ValueError(f"processes={processes!r} must be an integer in [1, {num_envs}]")
         self.num_envs = num_envs

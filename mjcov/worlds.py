@@ -167,8 +167,11 @@ class Remote:
         """``others``: the workers started before this one, whose pipe ends it closes."""
         # fork where there is one: spawn would re-import the user's __main__, which breaks
         # scripts without an ``if __name__ == "__main__"`` guard. The child only builds
-        # its own worlds; it uses nothing of the parent's threads.
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        # its own worlds; it uses nothing of the parent's threads. But a forked child
+        # cannot make a GL context once the parent has one: renderers start clean.
+        rendering = kwargs.get("render_mode") is not None
+        fork = "fork" in mp.get_all_start_methods() and not rendering
+        ctx = mp.get_context("fork" if fork else "spawn")
         raws = {name: ctx.RawArray("b", num * (width or obs_dim) * np.dtype(dtype).itemsize)
                 for name, dtype, width in _SHARED}
         self.io = _views(raws, num, obs_dim)

@@ -101,13 +101,22 @@ def test_a_worker_error_is_raised_with_its_message_and_close_still_works():
     assert not proc.is_alive()
 
 
-def test_render_returns_every_worlds_frame():
-    venv = gym.make_vec(mjcov.ENV_ID, num_envs=2, render_mode="rgb_array", width=32, height=32)
+@pytest.mark.parametrize("processes", [None, 2])
+def test_render_returns_every_worlds_frame(processes):
+    from mjcov.env import CoverageEnv as Single
+
+    probe = Single(render_mode="rgb_array", width=16, height=16)
+    probe.reset(seed=0)
+    probe.render()  # this process has a GL context now: workers must still render
+    venv = gym.make_vec(mjcov.ENV_ID, num_envs=2, render_mode="rgb_array", width=32,
+                        height=32, processes=processes)
     venv.reset(seed=0)
     frames = venv.render()
     assert len(frames) == 2 and all(f.shape == (32, 32, 3) for f in frames)
     assert not np.array_equal(frames[0], frames[1])  # two different worlds
+    assert len(venv.unwrapped.remotes) == (0 if processes is None else 1)
     venv.close()
+    probe.close()
 
 
 def test_worker_ends_when_its_parent_is_gone():
