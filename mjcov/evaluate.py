@@ -39,7 +39,8 @@ class EvalConfig:
     grid_size: tuple[int, ...] = (40,)
     """Grid sizes to evaluate at."""
     out: str = field(default="runs/eval", metadata={"metavar": "DIR"})
-    """Output directory for results.json, results.md and the plots."""
+    """Output directory for results.json, results.md and the plots. Episodes already in
+    its results.json (an interrupted run, or other policies) are kept and reported too."""
     workers: int = 2
     """Local worker processes."""
     backend: Literal["local", "ray"] = "local"
