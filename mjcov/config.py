@@ -115,6 +115,9 @@ class EnvConfig:
     """Coverage of the reachable free area that ends the episode as a success."""
     time_limit_factor: float = 3.0
     """Time limit as a multiple of the ideal coverage time (see the env docstring)."""
+    stall_limit: int | None = None
+    """Truncate after this many steps in a row without new coverage (None: never). For
+    training: a robot stuck on a box then stops filling the replay buffer."""
     map_size: int = 16
     """Side, in map cells, of each egocentric map crop in the observation."""
     map_scales: tuple[int, ...] = (1, 2, 4, 8)
@@ -126,6 +129,8 @@ class EnvConfig:
         check_range("frame_skip", self.frame_skip, 1, 200, integer=True)
         check_range("coverage_goal", self.coverage_goal, 0.01, 1.0)
         check_range("time_limit_factor", self.time_limit_factor, 0.01, 100.0)
+        if self.stall_limit is not None:
+            check_range("stall_limit", self.stall_limit, 1, 10**9, integer=True)
         check_range("map_size", self.map_size, 4, 64, integer=True)
         if self.map_size % 2:
             raise ValueError(f"map_size={self.map_size} must be even")

@@ -72,7 +72,8 @@ class CoverageEnv(gym.Env):
     (w * v_max * dt))``: A the reachable free area, w = 0.3 m the footprint width, v_max the
     top speed and dt the control period, i.e. time_limit_factor times the time an ideal
     sweep would take. If the physics diverges the episode is truncated with
-    ``info["physics_unstable"] = True``; the next reset works as usual.
+    ``info["physics_unstable"] = True``; the next reset works as usual. With a
+    ``stall_limit``, also truncated after that many steps in a row without new coverage.
 
     ``info`` (after reset and every step): ``coverage``, ``path_length`` (m),
     ``overlap`` ((swept - unique) / unique), ``collisions`` (contact onsets so far),
@@ -127,7 +128,7 @@ class CoverageEnv(gym.Env):
         self.max_episode_steps = math.ceil(cfg.time_limit_factor * self._area
                                            / (w * self.robot.max_speed * cfg.control_period))
         self.steps, self.path_length, self.collisions, self._touching = 0, 0.0, 0, False
-        self._action = (0.0, 0.0)
+        self._action, self._stalled = (0.0, 0.0), 0
         self._obs = np.zeros(self.observation_space.shape, np.float32)
         self._pose = self.sim.pose()
         self._sense()
@@ -168,7 +169,10 @@ class CoverageEnv(gym.Env):
                              gain * self._area)
         terminated = (self.grid.coverage >= self.config.coverage_goal
                       or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
-        truncated = unstable or self.steps >= self.max_episode_steps
+        self._stalled = 0 if gain > 0 else self._stalled + 1
+        limit = self.config.stall_limit
+        truncated = (unstable or self.steps >= self.max_episode_steps
+                     or (limit is not None and self._stalled >= limit))
         info = self._info(unstable)
         info.update(terms)
         return self._obs.copy(), sum(terms.values()), terminated, truncated, info

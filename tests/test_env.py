@@ -224,3 +224,19 @@ def test_time_limit_truncates():
     for t in range(limit):
         _, _, te, tr, _ = env.step([0.0, 0.0])
     assert tr and not te and t + 1 == limit
+
+
+def test_stall_limit_truncates_a_robot_that_covers_nothing_new():
+    env = make(stall_limit=5)
+    env.reset(seed=3)
+    flags = [env.step(np.zeros(2, np.float32))[3] for _ in range(5)]
+    assert flags == [False] * 4 + [True]  # standing still: no new cells after the first
+    env.reset(seed=3)
+    for _ in range(30):  # driving straight keeps finding new floor
+        _, _, te, tr, _ = env.step(np.ones(2, np.float32))
+        assert not tr
+
+
+def test_bad_stall_limit_is_rejected_at_make():
+    with pytest.raises(ValueError, match="stall_limit"):
+        make(stall_limit=0)
