@@ -138,7 +138,12 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
 
 
 def _run(job: tuple[str, int, int, int | None, bool]) -> dict[str, Any]:
+    """One episode in a worker (or in this process with one worker)."""
     spec, grid, seed, max_steps, keep_path = job
+    if ":" in spec:  # a network: one torch thread per episode process is fastest, and
+        import torch  # several threads crawl on a busy machine (docs/benchmarks.md)
+
+        torch.set_num_threads(1)
     return run_episode(spec, grid, seed, max_steps, keep_path=keep_path)
 
 
