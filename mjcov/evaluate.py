@@ -8,9 +8,11 @@ Tables and plots are made from the records by mjcov.report.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -20,6 +22,8 @@ from mjcov.config import check_range
 
 RESULTS_JSON = "results.json"
 """File of the per-episode records in the output directory."""
+LOCK_FILE = ".mjcov-eval.lock"
+"""Lock file in the output directory, held while an evaluation writes there."""
 EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage", "path_length_m",
                   "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
                   "t99_steps", "lower_bound_m", "length_ratio", "terminated")
@@ -165,6 +169,24 @@ def load_records(path: Path) -> list[dict[str, Any]]:
     return records
 
 
+@contextlib.contextmanager
+def exclusive(folder: Path) -> Iterator[None]:
+    """Hold the output folder's lock: two evaluations rewriting one results.json would
+    drop each other's episodes. ValueError when another process holds it."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock
+        yield
+        return
+    with open(folder / LOCK_FILE, "w") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise ValueError(f"{folder}: another mjcov-eval is writing there; wait for it "
+                             f"or choose another --out") from None
+        yield
+
+
 def run_all(cfg: EvalConfig, progress=None, save: Path | None = None) -> list[dict[str, Any]]:
     """Run every episode of ``cfg``; ``progress`` (tqdm-like) is advanced per episode.
 
@@ -174,6 +196,13 @@ def run_all(cfg: EvalConfig, progress=None, save: Path | None = None) -> list[di
     path, for the shared-map figure."""
     for spec in cfg.policy:  # fail fast, in this process, on a bad policy
         make_policy(spec, 0)
+    if save is not None:
+        with exclusive(save.parent):
+            return _run_missing(cfg, progress, save)
+    return _run_missing(cfg, progress, None)
+
+
+def _run_missing(cfg: EvalConfig, progress, save: Path | None) -> list[dict[str, Any]]:
     first = parse_seeds(cfg.seeds)[0]
     records = [] if (save is None or cfg.rerun) else load_records(save)
     done = {episode_key(r) for r in records}

@@ -99,3 +99,13 @@ def test_resume_refuses_a_file_that_is_not_results(tmp_path):
     save.write_text("{not json")
     with pytest.raises(ValueError, match="not a results file"):
         run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=5, workers=1), save=save)
+
+
+def test_two_evaluations_cannot_write_one_folder(tmp_path):
+    from mjcov.evaluate import exclusive
+
+    cfg = EvalConfig(policy=("random",), seeds="1000", max_steps=5, workers=1)
+    with exclusive(tmp_path):  # as another mjcov-eval writing there would
+        with pytest.raises(ValueError, match="another mjcov-eval is writing there"):
+            run_all(cfg, save=tmp_path / "results.json")
+    assert len(run_all(cfg, save=tmp_path / "results.json")) == 1  # free again
