@@ -26,6 +26,8 @@ COLUMNS = [("path_length_m", "Total length (m)", 1), ("planning_time_s", "Runnin
            ("t90_steps", "T90 (steps)", 0), ("t99_steps", "T99 (steps)", 0),
            ("collisions", "Collisions", 2), ("length_ratio", "Length / bound", 2)]
 """(record key, column title, decimals) of the results table."""
+PATHS_PER_ROW = 5
+"""Panels per row of the shared-map path figure."""
 
 
 def mean_ci(values: list[float]) -> tuple[float, float]:
@@ -122,8 +124,12 @@ def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
     env = CoverageEnv(grid_size=grid)
     env.reset(seed=seed)
     side = env.config.world.arena_side
-    fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4.2), squeeze=False)
-    for ax, r in zip(axes[0], shown):
+    cols = min(len(shown), PATHS_PER_ROW)
+    rows = math.ceil(len(shown) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4.5 * rows), squeeze=False)
+    for ax in axes.flat[len(shown):]:
+        ax.axis("off")
+    for ax, r in zip(axes.flat, shown):
         ax.imshow(env.layout.occupancy.T, origin="lower", extent=(0, side, 0, side), cmap="Greys")
         xy = np.array(r["path"])
         ax.plot(xy[:, 0], xy[:, 1], lw=0.8, color="tab:blue")
@@ -132,7 +138,7 @@ def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
         ax.set(title=f"{r['policy']}: {100 * r['coverage']:.0f}%, {r['path_length_m']:.0f} m",
                xlim=(0, side), ylim=(0, side), xticks=[], yticks=[])
     fig.suptitle(f"grid {grid}, seed {seed}: start black, end red")
-    fig.tight_layout(rect=(0, 0, 1, 0.92))
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.08 / rows))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
