@@ -41,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         for ax, (key, label, scale) in zip(axes, PANELS):
             ax.plot(steps, [scale * r[key] for r in rows], marker=".", label=run.name)
             ax.set(xlabel="env steps", ylabel=label)
+            ax.xaxis.set_major_formatter(lambda x, _: f"{x / 1000:g}k")
             ax.grid(alpha=0.3)
     axes[0].legend()
     fig.tight_layout()

@@ -1,16 +1,30 @@
 #!/usr/bin/env bash
 # Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md).
 #
-# This session's run: the command below, stopped by SIGTERM to free the shared 2 cores
-# for benchmarks and continued with `mjcov-train --resume runs/td3-a/latest.pt` twice
-# (resume restores the step count, networks, optimisers, RNG states and the replay
-# buffer), then stopped for good at step 56,311 after about 55 minutes of wall time on
-# 2 busy vCPUs. Its best.pt (step 20,000) is the shipped file. The policy is weak (see
-# docs/learning.md): it exists so that mjcov-render works out of the box.
+# TD3 (Fujimoto's defaults, 256x256 MLPs) on MjCoverage-v0 at grid 40 with the shaped
+# reward (new floor per m², a time penalty, a per-contact-onset penalty; equation (1)'s
+# coverage term off), one update per 4 env steps, 1000-step training episodes (time limit
+# factor 1) that also end after 100 steps without new floor (--stall-limit 100),
+# evaluated every 25k steps on the held-out seeds 10000-10004.
+#
+# The shipped file is best.pt (step 200,000) of the second session's run `td3-stall-s0`:
+# this command with --total-steps 300000, stopped by SIGTERM right after its evaluation
+# at step 200,000 (--total-steps 200000 should give the same run: seeded, one torch
+# thread; not re-run to check). Wall time 49 min on 2 shared vCPUs with two or three
+# other jobs beside it. The ablations of docs/learning.md: STALL=none (td3-s0, 300k
+# steps, 77 min) and ALGO=ddpg STALL=none STEPS=300000 (ddpg-s0, 73 min).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=${OUT:-runs/td3-a}
-mjcov-train --total-steps 150000 --learning-starts 5000 --eval-every 10000 \
-  --eval-episodes 3 --eval-max-steps 1000 --buffer-size 150000 --time-limit-factor 1.0 \
-  --seed 0 --out "$OUT"
-python scripts/export_policy.py "$OUT/best.pt" assets/checkpoints/td3_grid40.pt
+ALGO=${ALGO:-td3}
+SEED=${SEED:-0}
+STALL=${STALL:-100}
+STEPS=${STEPS:-200000}
+OUT=${OUT:-runs/$ALGO-stall$STALL-s$SEED}
+mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$STEPS" \
+  --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
+  --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
+  --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
+  --collision-onset-penalty 1.0 --stall-limit "$STALL"
+if [ "$ALGO" = td3 ] && [ "$SEED" = 0 ] && [ "$STALL" = 100 ]; then
+  python scripts/export_policy.py "$OUT/best.pt" assets/checkpoints/td3_grid40.pt
+fi
