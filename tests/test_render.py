@@ -255,12 +255,17 @@ def test_default_films_the_shipped_policy(tmp_path, gl):
 
 def test_exported_policy_loads_and_is_small(tmp_path):
     src = _write_checkpoint(tmp_path / "full.pt")
+    full = checkpoint.load(src)  # a trainer's checkpoint also holds critics and optimisers
+    full["networks"]["critic"] = {"w": torch.zeros(256, 256)}
+    full["optimisers"] = {"critic": {"state": {0: {"exp_avg": torch.zeros(256, 256)}}}}
+    checkpoint.save(src, full)
     dst = tmp_path / "slim.pt"
     r = subprocess.run([sys.executable, str(Path(__file__).parent.parent / "scripts" /
                         "export_policy.py"), str(src), str(dst)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     slim = checkpoint.load(dst)
-    assert set(slim["networks"]) == {"actor"} and dst.stat().st_size <= src.stat().st_size
+    assert set(slim["networks"]) == {"actor"} and not slim["optimisers"]
+    assert dst.stat().st_size < src.stat().st_size / 4
     policy = load_checkpoint_policy(dst)
     assert policy.act(np.zeros(int(slim["obs_dim"]), np.float32), {}).shape == (2,)
 
