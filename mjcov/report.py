@@ -42,11 +42,26 @@ def mean_ci(values: list[float]) -> tuple[float, float]:
     return m, t * statistics.stdev(values) / math.sqrt(n)
 
 
+def row_name(rec: dict[str, Any], records: list[dict[str, Any]]) -> str:
+    """The policy's name in tables and figures: its label ("td3"), or, where two
+    checkpoints share a label, the label and the checkpoint ("td3 (run-a/best.pt)")."""
+    spec = rec.get("spec", rec["policy"])
+    shared = {r.get("spec", r["policy"]) for r in records if r["policy"] == rec["policy"]}
+    if len(shared) < 2 or ":" not in spec:
+        return rec["policy"]
+    path = Path(spec.split(":", 1)[1])
+    return f"{rec['policy']} ({path.parent.name}/{path.name})"
+
+
 def group(records: list[dict[str, Any]]) -> dict[tuple[int, str], list[dict[str, Any]]]:
-    """Records by (grid_size, policy), in first-seen policy order."""
+    """Records by (grid_size, row name), in first-seen policy order."""
     out: dict[tuple[int, str], list[dict[str, Any]]] = defaultdict(list)
+    names = {}
     for r in records:
-        out[(r["grid_size"], r["policy"])].append(r)
+        spec = r.get("spec", r["policy"])
+        if spec not in names:
+            names[spec] = row_name(r, records)
+        out[(r["grid_size"], names[spec])].append(r)
     return dict(sorted(out.items(), key=lambda kv: kv[0][0]))
 
 
@@ -135,7 +150,8 @@ def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
         ax.plot(xy[:, 0], xy[:, 1], lw=0.8, color="tab:blue")
         ax.plot(*xy[0], "o", color="black", ms=8)
         ax.plot(*xy[-1], "o", color="red", ms=8)
-        ax.set(title=f"{r['policy']}: {100 * r['coverage']:.0f}%, {r['path_length_m']:.0f} m",
+        ax.set(title=f"{row_name(r, records)}: {100 * r['coverage']:.0f}%, "
+                     f"{r['path_length_m']:.0f} m",
                xlim=(0, side), ylim=(0, side), xticks=[], yticks=[])
     fig.suptitle(f"grid {grid}, seed {seed}: start black, end red")
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.08 / rows))

@@ -109,3 +109,12 @@ def test_two_evaluations_cannot_write_one_folder(tmp_path):
         with pytest.raises(ValueError, match="another mjcov-eval is writing there"):
             run_all(cfg, save=tmp_path / "results.json")
     assert len(run_all(cfg, save=tmp_path / "results.json")) == 1  # free again
+
+
+def test_two_checkpoints_with_one_label_get_two_rows():
+    base = run_episode("random", 40, 1, max_steps=5)
+    a = dict(base, policy="td3", spec="td3:runs/a/best.pt")
+    b = dict(base, policy="td3", spec="td3:runs/b/best.pt", coverage=0.5)
+    md = results_markdown([a, b, dict(base)], 0.1)
+    assert "| td3 (a/best.pt) |" in md and "| td3 (b/best.pt) |" in md
+    assert "| random |" in md  # a unique label keeps its plain name
