@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import random
 import signal
 import threading
@@ -41,8 +40,9 @@ def resolve_device(name: str) -> torch.device:
 
 def resolve_threads(n: int) -> int:
     """0 means all the cores this process may use."""
-    return n if n > 0 else max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                                else os.cpu_count() or 1)
+    from mjcov.vector import usable_cpus
+
+    return n if n > 0 else usable_cpus()
 
 
 def make_env(env_id: str, env_cfg: EnvConfig) -> gym.Env:

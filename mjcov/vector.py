@@ -23,9 +23,11 @@ from mjcov.env import CoverageEnv
 from mjcov.worlds import Remote, Worlds, answer
 
 
-def _cpus() -> int:
-    """CPUs this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity, not the machine's count)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
 
 
 class CoverageVectorEnv(gym.vector.VectorEnv):
@@ -50,12 +52,14 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} must be an integer >= 1")
         rendering = kwargs.get("render_mode") is not None
-        procs = (1 if rendering else min(_cpus(), num_envs)) if processes is None else processes
+        procs = processes
+        if procs is None:
+            procs = 1 if rendering else min(usable_cpus(), num_envs)
         if not isinstance(procs, int) or isinstance(procs, bool) or not 1 <= procs <= num_envs:
             raise ValueError(f"processes={processes!r} must be an integer in [1, {num_envs}]")
         self.num_envs = num_envs
         sizes = [len(part) for part in np.array_split(np.arange(num_envs), procs)]
-        threads = 1 if procs > 1 else min(num_envs, _cpus())
+        threads = 1 if procs > 1 else min(num_envs, usable_cpus())
         self.local = Worlds(sizes[0], threads, kwargs)  # bad args fail here, in this process
         self.remotes: list[Remote] = []
         self.sizes = sizes
@@ -122,24 +126,10 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
     def _infos(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
-        """Gymnasium's batched info dict (``key`` and its mask ``_key``), built per key
-        when every world reports the same flat keys (the common case), else per world."""
-        keys = infos[0].keys()
-        if any(i.keys() != keys for i in infos) or any(isinstance(v, dict) for v in infos[0].values()):
-            out: dict[str, Any] = {}
-            for n, info in enumerate(infos):
-                out = self._add_info(out, info, n)
-            return out
-        out, mask = {}, np.ones(self.num_envs, dtype=np.bool_)
-        for key, first in infos[0].items():
-            values = [i[key] for i in infos]
-            if isinstance(first, np.ndarray):
-                out[key] = np.stack(values).astype(first.dtype, copy=False)
-            elif type(first) in (int, float, bool) or isinstance(first, np.number):
-                out[key] = np.array(values, dtype=type(first))
-            else:
-                out[key] = np.array(values + [None], dtype=object)[:-1]
-            out[f"_{key}"] = mask.copy()
+        """Gymnasium's batched info dict (``key`` and its mask ``_key``)."""
+        out: dict[str, Any] = {}
+        for i, info in enumerate(infos):
+            out = self._add_info(out, info, i)
         return out
 
     def render(self):

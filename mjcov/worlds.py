@@ -207,11 +207,11 @@ class Remote:
         return out
 
     def results(self) -> tuple:
-        """The last step's (obs, rewards, terminated, truncated, infos), as copies."""
+        """The last step's (obs, rewards, terminated, truncated, infos): views of the
+        shared arrays, valid until the next command (the vector env concatenates them)."""
         infos = self.receive()
         io = self.io
-        return (io["obs"].copy(), io["reward"].copy(), io["terminated"].copy(),
-                io["truncated"].copy(), infos)
+        return io["obs"], io["reward"], io["terminated"], io["truncated"], infos
 
     def close(self) -> None:
         if self.proc.is_alive():
