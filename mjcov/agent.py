@@ -1,14 +1,14 @@
-"""TD3 (and its DDPG ablation): the actor, batched twin critics and one readable update.
+"""TD3 (and its DDPG ablation): its configuration and one readable update.
 
 Actions live in [-1, 1]^act_dim (the actor ends in tanh); the trainer rescales them to the
 env's bounds. DDPG is the same code with one critic, no target smoothing and no delay.
+The networks themselves are in mjcov.networks.
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
-import math
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple
@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from mjcov.config import check_range
+from mjcov.networks import Actor, Critics
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,12 @@ class TD3Config:
     """Critic updates per actor and target update (TD3's delayed policy updates)."""
     exploration_noise: float = 0.1
     """Std of the Gaussian noise added to the actor's action while collecting data."""
+    noise_correlation: float = 0.0
+    """Step-to-step correlation rho of the exploration noise (AR(1), the same std; see
+    mjcov.noise); 0: independent noise (Fujimoto's); 0.9: swings of about 10 steps (1 s)."""
+    n_step: int = 1
+    """Rewards summed per stored transition (n-step returns; the bootstrap is discounted by
+    gamma ** n); 1: Fujimoto's one-step targets."""
     actor_init_scale: float = 3e-3
     """The actor's last layer starts in U(-s, s), so tanh starts far from saturation."""
     preact_penalty: float = 1e-3
@@ -70,6 +77,8 @@ class TD3Config:
         check_range("noise_clip", self.noise_clip, 0.0, 10.0)
         check_range("policy_delay", self.policy_delay, 1, 1000, integer=True)
         check_range("exploration_noise", self.exploration_noise, 0.0, 10.0)
+        check_range("noise_correlation", self.noise_correlation, 0.0, 0.999)
+        check_range("n_step", self.n_step, 1, 100, integer=True)
         check_range("actor_init_scale", self.actor_init_scale, 0.0, 10.0)
         check_range("preact_penalty", self.preact_penalty, 0.0, 1e3)
         if self.obs_matmul not in ("auto", "float32", "bfloat16"):
@@ -109,103 +118,6 @@ def obs_dtype(cfg: TD3Config, device: torch.device | str, obs_dim: int) -> torch
     return torch.bfloat16 if amx() else torch.float32
 
 
-BF16_MIN_ROWS = 32
-"""Smallest batch for which the input layers use bfloat16 (when that is asked for)."""
-
-
-class InputLayer(nn.Module):
-    """An input layer x @ W (+ b), W stored (in, out), computed in ``dtype``.
-
-    With bfloat16 the matmul runs on the chip's matrix units (x86 AMX: about 5x float32
-    here); the weights stay float32 (the optimiser's master copy), the output is float32
-    and autograd casts the gradient back. ``cols`` keeps only the first output columns.
-    Batches under BF16_MIN_ROWS (acting on one observation) run in float32: casting the
-    weights would cost more than the matmul.
-    """
-
-    def __init__(self, fan_in: int, fan_out: int, bound: float, bias: bool = True,
-                 dtype: torch.dtype = torch.float32) -> None:
-        super().__init__()
-        self.dtype = dtype
-        self.weight = nn.Parameter(torch.empty(fan_in, fan_out).uniform_(-bound, bound))
-        self.bias = nn.Parameter(torch.empty(fan_out).uniform_(-bound, bound)) if bias else None
-
-    def forward(self, x: torch.Tensor, cols: int | None = None) -> torch.Tensor:
-        w, b = self.weight, self.bias
-        if cols is not None and cols != w.shape[1]:
-            w, b = w[:, :cols], None if b is None else b[:cols]
-        if self.dtype == torch.float32 or x.shape[0] < BF16_MIN_ROWS:
-            x = x.float()
-            return x @ w if b is None else torch.addmm(b, x, w)
-        out = (x.to(self.dtype) @ w.to(self.dtype)).float()
-        return out if b is None else out + b
-
-
-def _rows(p: torch.Tensor, rows: int) -> torch.Tensor:
-    """The first ``rows`` rows of p; p itself when that is all of it (no slice backward)."""
-    return p if rows == p.shape[0] else p[:rows]
-
-
-class Actor(nn.Module):
-    """Deterministic policy: obs -> ReLU MLP -> tanh -> action in [-1, 1]^act_dim."""
-
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...],
-                 init_scale: float = 3e-3, dtype: torch.dtype = torch.float32) -> None:
-        super().__init__()
-        self.obs_layer = InputLayer(obs_dim, hidden[0], 1.0 / math.sqrt(obs_dim), dtype=dtype)
-        layers: list[nn.Module] = [nn.ReLU()]
-        for fan_in, fan_out in zip(hidden, hidden[1:]):
-            layers += [nn.Linear(fan_in, fan_out), nn.ReLU()]
-        self.body = nn.Sequential(*layers)
-        self.head = nn.Linear(hidden[-1], act_dim)
-        nn.init.uniform_(self.head.weight, -init_scale, init_scale)
-        nn.init.uniform_(self.head.bias, -init_scale, init_scale)
-
-    def preact(self, obs: torch.Tensor) -> torch.Tensor:
-        """The action before tanh (watched for saturation, penalised by preact_penalty)."""
-        return self.head(self.body(self.obs_layer(obs)))
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.preact(obs))
-
-
-class Critics(nn.Module):
-    """``num`` independent Q(s, a) ReLU MLPs with stacked weights.
-
-    The first layer of all heads is one matmul over the observation (split from the small
-    action part, so the actor's gradient never touches the big obs weights); the other
-    layers are one ``torch.baddbmm`` each. ``forward`` returns Q of shape (heads, batch).
-    """
-
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], num: int,
-                 dtype: torch.dtype = torch.float32) -> None:
-        super().__init__()
-        self.num, self.width = num, hidden[0]
-        bound = 1.0 / math.sqrt(obs_dim + act_dim)  # nn.Linear's default init
-        self.obs_layer = InputLayer(obs_dim, num * hidden[0], bound, bias=False, dtype=dtype)
-        self.act_layer = InputLayer(act_dim, num * hidden[0], bound)
-        self.weights = nn.ParameterList()
-        self.biases = nn.ParameterList()
-        for fan_in, fan_out in zip(hidden, (*hidden[1:], 1)):
-            bound = 1.0 / math.sqrt(fan_in)
-            w = torch.empty(num, fan_in, fan_out).uniform_(-bound, bound)
-            self.weights.append(nn.Parameter(w))
-            self.biases.append(nn.Parameter(torch.empty(num, 1, fan_out).uniform_(-bound, bound)))
-
-    def forward(self, obs: torch.Tensor, action: torch.Tensor,
-                heads: int | None = None) -> torch.Tensor:
-        """Q values of the first ``heads`` critics (all by default), shape (heads, batch)."""
-        k = self.num if heads is None else heads
-        rows = k * self.width
-        x = self.obs_layer(obs, rows) + self.act_layer(action, rows)
-        x = x.relu().view(-1, k, self.width).transpose(0, 1)  # (heads, batch, width)
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            x = torch.baddbmm(_rows(b, k), x, _rows(w, k))
-            if i < len(self.weights) - 1:
-                x = x.relu()
-        return x.squeeze(-1)
-
-
 @dataclass
 class Networks:
     """The online networks and their slowly-following target copies."""
@@ -225,21 +137,24 @@ class Optimisers:
 
 
 class Batch(NamedTuple):
-    """A minibatch of transitions; ``terminated`` is 1.0 where the episode truly ended."""
+    """A minibatch of transitions; ``terminated`` is 1.0 where the episode truly ended;
+    ``steps``: the rewards summed in ``reward`` (n-step returns), None for all ones."""
 
     obs: torch.Tensor
     action: torch.Tensor
     reward: torch.Tensor
     next_obs: torch.Tensor
     terminated: torch.Tensor
+    steps: torch.Tensor | None = None
 
 
 def to_batch(arrays: Sequence[Any], device: torch.device | str, dtype: torch.dtype) -> Batch:
-    """Replay arrays (obs, action, reward, next_obs, terminated) as tensors on ``device``;
-    the observations are cast once here to the obs-matmul dtype (not once per layer)."""
-    obs, action, reward, next_obs, terminated = (torch.from_numpy(a).to(device, non_blocking=True)
-                                                 for a in arrays)
-    return Batch(obs.to(dtype), action, reward, next_obs.to(dtype), terminated)
+    """Replay arrays (obs, action, reward, next_obs, terminated[, steps]) as tensors on
+    ``device``; the observations are cast once here to the obs-matmul dtype (not once per
+    layer)."""
+    obs, action, reward, next_obs, *rest = (torch.from_numpy(a).to(device, non_blocking=True)
+                                            for a in arrays)
+    return Batch(obs.to(dtype), action, reward, next_obs.to(dtype), *rest)
 
 
 def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
@@ -287,7 +202,8 @@ def td3_update(nets: Networks, opts: Optimisers, batch: Batch, step: int,
                cfg: TD3Config) -> dict[str, torch.Tensor]:
     """One TD3 update (DDPG when ``cfg.algo == "ddpg"``); ``step`` counts updates from 1.
 
-    Critics: regress every head on y = r + gamma (1 - terminated) min_i Q'_i(s', a'), with
+    Critics: regress every head on y = r + gamma^n (1 - terminated) min_i Q'_i(s', a'), with
+    n = ``batch.steps`` (1 when None) and
     a' = clip(pi'(s') + clip(N(0, policy_noise), +-noise_clip), -1, 1). Every ``delay``-th
     step the actor ascends Q_1(s, pi(s)) and the targets move towards the online nets.
     Returns detached tensors (no device sync): losses, the mean Q and the targets y.
@@ -299,7 +215,8 @@ def td3_update(nets: Networks, opts: Optimisers, batch: Batch, step: int,
             noise.clamp_(-cfg.noise_clip, cfg.noise_clip)
             next_action = (next_action + noise).clamp_(-1.0, 1.0)
         next_q = nets.critic_target(batch.next_obs, next_action).amin(dim=0)
-        target = batch.reward + cfg.gamma * (1.0 - batch.terminated) * next_q
+        discount = cfg.gamma if batch.steps is None else torch.pow(cfg.gamma, batch.steps)
+        target = batch.reward + discount * (1.0 - batch.terminated) * next_q
     q = nets.critic(batch.obs, batch.action)  # (heads, batch)
     critic_loss = (q - target).square().mean(dim=1).sum()
     _minimise(opts.critic, critic_loss)

@@ -13,8 +13,10 @@ import numpy as np
 
 MEMINFO = Path("/proc/meminfo")
 """Where Linux reports MemAvailable."""
-FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
-"""The stored arrays, in the order ``sample`` returns them."""
+FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "steps")
+"""The stored arrays, in the order ``sample`` returns them. ``steps`` is how many rewards
+``reward`` sums (n-step returns; 1 for a plain transition): the bootstrap is discounted
+by gamma ** steps."""
 
 
 def available_memory(meminfo: Path = MEMINFO) -> int | None:
@@ -38,8 +40,9 @@ def format_bytes(n: float) -> str:
 
 
 def transition_bytes(obs_dim: int, act_dim: int) -> int:
-    """Bytes one stored transition takes (obs, next_obs, action, reward, flag; float32)."""
-    return 4 * (2 * obs_dim + act_dim + 2)
+    """Bytes one stored transition takes (obs, next_obs, action, reward, flag, steps;
+    float32)."""
+    return 4 * (2 * obs_dim + act_dim + 3)
 
 
 class ReplayBuffer:
@@ -63,6 +66,7 @@ class ReplayBuffer:
         self.action = np.zeros((capacity, act_dim), np.float32)
         self.reward = np.zeros(capacity, np.float32)
         self.terminated = np.zeros(capacity, np.float32)
+        self.steps = np.zeros(capacity, np.float32)
         self.pos = 0
         """Index the next transition is written to."""
         self.size = 0
@@ -77,19 +81,22 @@ class ReplayBuffer:
         return self.size
 
     def add(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
-            terminated: bool) -> None:
-        """Store one transition; ``terminated`` only for true ends, never for time limits."""
+            terminated: bool, steps: int = 1) -> None:
+        """Store one transition; ``terminated`` only for true ends, never for time limits;
+        ``steps``: the number of rewards summed in ``reward``."""
         i = self.pos
         self.obs[i] = obs
         self.action[i] = action
         self.reward[i] = reward
         self.next_obs[i] = next_obs
         self.terminated[i] = float(terminated)
+        self.steps[i] = steps
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-        """(obs, action, reward, next_obs, terminated), drawn uniformly with replacement."""
+        """(obs, action, reward, next_obs, terminated, steps), drawn uniformly with
+        replacement."""
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, self.size, size=batch_size)
@@ -105,6 +112,8 @@ class ReplayBuffer:
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
         """Restore from ``state_dict()``; keeps the newest transitions if capacity shrank."""
         size = len(state["reward"])
+        if "steps" not in state:  # saved before n-step returns: every transition is 1-step
+            state = dict(state, steps=np.ones(size, np.float32))
         for f in FIELDS:
             if state[f].shape[1:] != getattr(self, f).shape[1:]:
                 raise ValueError(f"replay field {f!r} has shape {state[f].shape[1:]}, "
@@ -117,3 +126,43 @@ class ReplayBuffer:
             getattr(self, f)[: len(keep)] = state[f][keep]
         self.size = len(keep)
         self.pos = self.size % self.capacity
+
+
+class NStepWriter:
+    """Writes n-step transitions of one env into a buffer (n = 1: each step as it comes).
+
+    Each stored transition starts at s_t with a_t and holds r_t + gamma r_{t+1} + ... +
+    gamma^(m-1) r_{t+m-1}, the state s_{t+m} and whether the episode truly ended there,
+    with m = n, or fewer at the end of an episode (all pending steps are written then).
+    Truncation (a time limit) ends the sum but leaves the bootstrap on.
+    """
+
+    def __init__(self, buffer: ReplayBuffer, n: int, gamma: float) -> None:
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"n_step={n!r} must be a positive integer")
+        self.buffer, self.n, self.gamma = buffer, n, gamma
+        self.pending: list[tuple[np.ndarray, np.ndarray, float]] = []
+
+    def add(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
+            terminated: bool, truncated: bool) -> None:
+        """One env step; ``obs`` is copied when it must wait for later rewards."""
+        if self.n == 1:
+            self.buffer.add(obs, action, reward, next_obs, terminated)
+            return
+        self.pending.append((np.array(obs, copy=True), np.array(action, copy=True), reward))
+        if len(self.pending) == self.n:
+            self._write_oldest(next_obs, terminated)
+        if terminated or truncated:
+            while self.pending:
+                self._write_oldest(next_obs, terminated)
+
+    def _write_oldest(self, next_obs: np.ndarray, terminated: bool) -> None:
+        ret = 0.0
+        for _, _, r in reversed(self.pending):
+            ret = r + self.gamma * ret
+        obs, action, _ = self.pending.pop(0)
+        self.buffer.add(obs, action, ret, next_obs, terminated, steps=len(self.pending) + 1)
+
+    def clear(self) -> None:
+        """Drop the steps still waiting (an episode abandoned without its end)."""
+        self.pending.clear()

@@ -96,6 +96,41 @@ def results_markdown(records: list[dict[str, Any]], cell_size: float) -> str:
     return "\n".join(lines)
 
 
+RUN_COLUMNS = [("coverage", "Coverage rate (%)", 1), ("path_length_m", "Total length (m)", 1),
+               ("collisions", "Collisions", 1)]
+"""(record key, column title, decimals) of the across-runs table."""
+
+
+def runs_markdown(records: list[dict[str, Any]]) -> str:
+    """For each label with several checkpoints (training seeds): each run's mean over the
+    maps, and the mean over runs with a 95% interval over runs (not over maps). Empty when
+    no label has two checkpoints."""
+    lines: list[str] = []
+    for grid in sorted({r["grid_size"] for r in records}):
+        specs: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+        for r in records:
+            if r["grid_size"] == grid:
+                specs[r["policy"]][r.get("spec", r["policy"])].append(r)
+        multi = {label: runs for label, runs in specs.items() if len(runs) > 1}
+        if not multi:
+            continue
+        lines += [f"## Across training runs, grid {grid}", "",
+                  "| Approach | Runs (maps each) | " +
+                  " | ".join(f"{t}: per run / mean ± 95% over runs" for _, t, _ in RUN_COLUMNS)
+                  + " |", "|---|---|" + "---|" * len(RUN_COLUMNS)]
+        for label, runs in multi.items():
+            cells = []
+            for key, _, d in RUN_COLUMNS:
+                scale = 100.0 if key == "coverage" else 1.0
+                per = [statistics.fmean(r[key] * scale for r in rs) for rs in runs.values()]
+                m, h = mean_ci(per)
+                cells.append(", ".join(f"{v:.{d}f}" for v in per) + f" / {m:.{d}f} ± {h:.{d}f}")
+            maps = "/".join(str(len(rs)) for rs in runs.values())
+            lines.append(f"| {label} | {len(runs)} ({maps}) | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def plot_coverage_vs_length(records: list[dict[str, Any]], path: Path) -> None:
     """Mean coverage against path length, one line per policy, one panel per grid size."""
     import matplotlib
@@ -162,7 +197,8 @@ def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
 def write_report(records: list[dict[str, Any]], out: Path, cell_size: float) -> list[Path]:
     """results.md and both figures in ``out``."""
     md = out / RESULTS_MD
-    md.write_text(results_markdown(records, cell_size))
+    across = runs_markdown(records)
+    md.write_text(results_markdown(records, cell_size) + ("\n" + across if across else ""))
     plot_coverage_vs_length(records, out / COVERAGE_PLOT)
     plot_paths(records, out / PATHS_PLOT)
     return [md, out / COVERAGE_PLOT, out / PATHS_PLOT]

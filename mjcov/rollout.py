@@ -101,7 +101,8 @@ class CheckpointPolicy:
 
         import mjcov
         from mjcov import checkpoint
-        from mjcov.agent import Actor, TD3Config
+        from mjcov.agent import TD3Config
+        from mjcov.networks import Actor
 
         ckpt = checkpoint.load(path)
         if ckpt["env_id"] != mjcov.ENV_ID:

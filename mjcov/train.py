@@ -24,7 +24,8 @@ import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
 from mjcov.config import EnvConfig, check_range
-from mjcov.replay import ReplayBuffer, available_memory, format_bytes
+from mjcov.noise import ExplorationNoise
+from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, make_env,
                              ThreadTuner, obs_layout, progress_bar, rank, resolve_device,
                              resolve_threads, rng_states, set_rng_states)
@@ -139,6 +140,9 @@ class Trainer:
         random.seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.seed_rng = np.random.default_rng([cfg.seed, 1])
+        self.noise = ExplorationNoise(self.act_dim, td3.exploration_noise,
+                                      td3.noise_correlation, self.rng)
+        self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
         self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device)
         self.opts = make_optimisers(self.nets, td3)
         self.dtype = obs_dtype(td3, self.device, self.obs_dim)
@@ -206,6 +210,8 @@ class Trainer:
 
     def _reset(self) -> np.ndarray:
         seed = int(self.seed_rng.integers(*TRAIN_SEEDS, dtype=np.uint64))
+        self.noise.reset()
+        self.writer.clear()
         obs, _ = self.env.reset(seed=seed)
         return obs
 
@@ -221,15 +227,14 @@ class Trainer:
         return int(since * self.cfg.utd_ratio) + 1
 
     def _collect(self, obs: np.ndarray) -> np.ndarray:
-        """One env step: random before learning_starts, then actor + Gaussian noise."""
+        """One env step: random before learning_starts, then actor + exploration noise."""
         if self.step < self.cfg.learning_starts:
             action = self.rng.uniform(-1.0, 1.0, self.act_dim)
         else:
-            noise = self.rng.normal(0.0, self.td3.exploration_noise, self.act_dim)
-            action = np.clip(self.act(obs) + noise, -1.0, 1.0)
+            action = np.clip(self.act(obs) + self.noise(), -1.0, 1.0)
         action = action.astype(np.float32)
         next_obs, reward, terminated, truncated, _ = self.env.step(self.scaler.to_env(action))
-        self.replay.add(obs, action, float(reward), next_obs, bool(terminated))
+        self.writer.add(obs, action, float(reward), next_obs, bool(terminated), bool(truncated))
         self.step += 1
         if terminated or truncated:
             self.episodes += 1

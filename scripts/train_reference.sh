@@ -13,6 +13,8 @@
 # thread; not re-run to check). Wall time 49 min on 2 shared vCPUs with two or three
 # other jobs beside it. The ablations of docs/learning.md: STALL=none (td3-s0, 300k
 # steps, 77 min) and ALGO=ddpg STALL=none STEPS=300000 (ddpg-s0, 73 min).
+# Further arguments go to mjcov-train after these (a later flag wins), e.g.
+#   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ALGO=${ALGO:-td3}
@@ -24,7 +26,7 @@ mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$STEPS" \
   --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
   --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
   --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
-  --collision-onset-penalty 1.0 --stall-limit "$STALL"
+  --collision-onset-penalty 1.0 --stall-limit "$STALL" "$@"
 if [ "$ALGO" = td3 ] && [ "$SEED" = 0 ] && [ "$STALL" = 100 ]; then
   python scripts/export_policy.py "$OUT/best.pt" assets/checkpoints/td3_grid40.pt
 fi

@@ -9,8 +9,9 @@ import pytest
 import torch
 from torch import nn
 
-from mjcov.agent import (Actor, Batch, Critics, InputLayer, Networks, TD3Config, make_networks,
-                         make_optimisers, obs_dtype, polyak_update, td3_update)
+from mjcov.agent import (Batch, Networks, TD3Config, make_networks, make_optimisers, obs_dtype,
+                         polyak_update, td3_update)
+from mjcov.networks import Actor, Critics, InputLayer
 
 OBS, ACT, B = 3, 2, 64
 
@@ -73,6 +74,14 @@ def test_target_takes_the_min_of_the_twins_and_stops_at_termination() -> None:
     out = td3_update(nets, opts, batch(term), step=1, cfg=cfg)
     expected = 0.5 + 0.9 * (1 - term) * 1.0  # min(3, 1) = 1, zero where terminated
     torch.testing.assert_close(out["target"], expected)
+
+
+def test_n_step_targets_discount_the_bootstrap_by_gamma_to_the_steps() -> None:
+    cfg = TD3Config(gamma=0.9, policy_noise=0.0, n_step=3)
+    nets, opts = setup(cfg, ConstActor(0.0), ActionCritic([3.0, 1.0]))
+    steps = (torch.arange(B) % 3 + 1).float()  # 1, 2, 3, 1, ...
+    out = td3_update(nets, opts, batch()._replace(steps=steps), step=1, cfg=cfg)
+    torch.testing.assert_close(out["target"], 0.5 + 0.9 ** steps * 1.0)
 
 
 def test_target_smoothing_noise_is_clipped() -> None:

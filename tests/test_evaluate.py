@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
-from mjcov.report import mean_ci, results_markdown
+from mjcov.report import mean_ci, results_markdown, runs_markdown
 
 
 def test_parse_seeds():
@@ -118,3 +118,16 @@ def test_two_checkpoints_with_one_label_get_two_rows():
     md = results_markdown([a, b, dict(base)], 0.1)
     assert "| td3 (a/best.pt) |" in md and "| td3 (b/best.pt) |" in md
     assert "| random |" in md  # a unique label keeps its plain name
+
+
+def test_runs_of_one_label_get_an_interval_over_runs_not_maps():
+    base = run_episode("random", 40, 1, max_steps=5)
+    recs = [dict(base, policy="td3", spec=f"td3:runs/{run}/best.pt", seed=m, coverage=c,
+                 path_length_m=10.0, collisions=1)
+            for run, covs in (("a", (0.1, 0.3)), ("b", (0.3, 0.3)), ("c", (0.4, 0.6)))
+            for m, c in enumerate(covs)]
+    md = runs_markdown(recs + [dict(base)])
+    # per run: 20, 30, 50 (%); over runs: mean 33.3, sd 15.28, t(2) = 4.303 -> 37.9
+    assert "| td3 | 3 (2/2/2) | 20.0, 30.0, 50.0 / 33.3 ± 37.9 |" in md
+    assert "random" not in md  # one checkpoint: no across-runs row
+    assert runs_markdown([dict(base)]) == ""

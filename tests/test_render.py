@@ -17,7 +17,8 @@ import torch
 
 import mjcov
 from mjcov import checkpoint
-from mjcov.agent import Actor, TD3Config
+from mjcov.agent import TD3Config
+from mjcov.networks import Actor
 from mjcov.config import EnvConfig
 from mjcov.render import RenderError, TopDownRenderer, require_gl, simplify_path
 from mjcov.rollout import RandomPolicy, load_checkpoint_policy, make_env, rollout

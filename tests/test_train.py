@@ -112,6 +112,24 @@ def test_episode_ends_seeds_and_action_scaling(tmp_path: Path) -> None:
     np.testing.assert_allclose(buf.action[:n, 0] * 2, env.actions, atol=1e-6)  # [-1,1] -> [-2,2]
 
 
+def test_n_step_transitions_stay_within_their_episode(tmp_path: Path) -> None:
+    cfg = TrainConfig(total_steps=41, learning_starts=20, eval_every=41, eval_episodes=1,
+                      eval_max_steps=2, buffer_size=100, out=str(tmp_path), **QUIET)
+    td3 = TD3Config(hidden_sizes=(64, 64), gamma=0.5, n_step=3, noise_correlation=0.9)
+    trainer = Trainer(cfg, td3, EnvConfig(), env_fn=Recorder, log=lambda s: None)
+    trainer.run()
+    buf, n = trainer.replay, len(trainer.replay)
+    assert n == 38 + 1  # 11 episodes (3, 4, 3, ... steps) end at step 38; of the last
+    # one's 3 steps, the first is written once the third arrives, 2 still wait
+    obs, nxt, steps = buf.obs[:n], buf.next_obs[:n], buf.steps[:n]
+    np.testing.assert_array_equal(nxt[:, 0], obs[:, 0])  # never across an episode's end
+    np.testing.assert_array_equal(nxt[:, 1], obs[:, 1] + steps)
+    np.testing.assert_allclose(buf.reward[:n], (1 - 0.5 ** steps) / (1 - 0.5))  # reward 1
+    assert set(steps.tolist()) == {1.0, 2.0, 3.0}
+    ends = obs[:, 0] % 2 == 0  # episodes that terminate at t = 3: every transition ends
+    np.testing.assert_array_equal(buf.terminated[:n], ends.astype(np.float32))
+
+
 @pytest.mark.parametrize("utd", [0.25, 1.0, 2.0])
 def test_utd_ratio_sets_the_number_of_updates(tmp_path: Path, utd: float) -> None:
     cfg = TrainConfig(total_steps=60, learning_starts=20, utd_ratio=utd, eval_every=60,
