@@ -55,6 +55,22 @@ def load_replay(path: str | Path) -> dict[str, np.ndarray]:
         raise CheckpointError(f"{path}: unreadable replay buffer file ({_first_line(e)})") from None
 
 
+def restore_replay(ckpt: dict[str, Any], path: str | Path, replay: Any, step: int) -> str:
+    """Load the replay file saved beside checkpoint ``path`` into ``replay`` when it is
+    there and from the checkpoint's ``step``; returns what happened, for the log."""
+    if not ckpt.get("replay_file"):
+        return "not restored (none was saved with this checkpoint)"
+    file = Path(path).parent / ckpt["replay_file"]
+    if not file.exists():
+        return f"not restored ({file} is missing)"
+    state = load_replay(file)
+    saved_at = int(state.get("step", -1))
+    if saved_at != step:
+        return f"not restored ({file} is from step {saved_at}, not {step})"
+    replay.load_state_dict(state)
+    return f"restored ({len(replay)} transitions from {file})"
+
+
 def _unpickler_reason(e: BaseException) -> tuple[bool, str]:
     """(whether the file asked for Python objects, the useful line of torch's long error)."""
     lines = [line.strip() for line in str(e).splitlines() if line.strip()]

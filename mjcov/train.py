@@ -307,22 +307,9 @@ class Trainer:
         self.step, self.updates, self.episodes = c["step"], c["updates"], c["episodes"]
         self.elapsed, self.best = c["elapsed"], ckpt.get("best")
         set_rng_states(ckpt["rng"], self.rng, self.seed_rng, self.device)
-        replay = self._restore_replay(ckpt, path)
+        replay = checkpoint.restore_replay(ckpt, path, self.replay, self.step)
         self.log(f"resumed from {path} at step {self.step}; replay buffer {replay}")
         return self.step
-
-    def _restore_replay(self, ckpt: dict[str, Any], path: str) -> str:
-        if not ckpt.get("replay_file"):
-            return "not restored (none was saved with this checkpoint)"
-        file = Path(path).parent / ckpt["replay_file"]
-        if not file.exists():
-            return f"not restored ({file} is missing)"
-        state = checkpoint.load_replay(file)
-        if int(state.get("step", -1)) != self.step:
-            saved_at = int(state.get("step", -1))
-            return f"not restored ({file} is from step {saved_at}, not {self.step})"
-        self.replay.load_state_dict(state)
-        return f"restored ({len(self.replay)} transitions from {file})"
 
 
 def train(cfg: TrainConfig, td3: TD3Config, env_cfg: EnvConfig,

@@ -139,3 +139,23 @@ def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:
     p.write_bytes(b"not a zip")
     with pytest.raises(CheckpointError, match="unreadable replay buffer"):
         checkpoint.load_replay(p)
+
+
+def test_restore_replay_loads_only_the_file_of_the_same_step(tmp_path: Path) -> None:
+    from mjcov.replay import ReplayBuffer
+
+    src = ReplayBuffer(8, 3, 2)
+    for i in range(5):
+        src.add(np.full(3, i), np.zeros(2), float(i), np.full(3, i + 1), False)
+    ckpt_path = tmp_path / "latest.pt"
+    checkpoint.save_replay(tmp_path / "replay.npz", src.state_dict() | {"step": np.array(7)})
+    ckpt = {"replay_file": "replay.npz"}
+
+    dst = ReplayBuffer(8, 3, 2)
+    assert "not restored (none" in checkpoint.restore_replay({}, ckpt_path, dst, 7)
+    assert "from step 7, not 9" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 9)
+    assert len(dst) == 0
+    assert "restored (5 transitions" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 7)
+    np.testing.assert_array_equal(dst.reward[:5], src.reward[:5])
+    (tmp_path / "replay.npz").unlink()
+    assert "is missing" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 7)
