@@ -4,19 +4,48 @@
 
 Each run folder's metrics.csv gives one line per panel: evaluation coverage, path
 length, return and collisions against env steps. The label is the folder's name.
+``--by-algo`` gives the runs of one algorithm (from each run's config.json) one colour,
+for several training seeds per algorithm:
+
+    python scripts/plot_runs.py runs/td3-stall100-s* runs/ddpg-stall100-s* --by-algo
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
-from mjcov.runlog import METRICS_FILE, read_metrics
+from mjcov.runlog import CONFIG_FILE, METRICS_FILE, read_metrics
 
 PANELS = (("coverage", "coverage (%)", 100.0), ("path_length", "path (m)", 1.0),
           ("return", "return", 1.0), ("collisions", "collisions", 1.0))
 """(column, axis label, scale) of each panel."""
+STYLES = ("-", "--", ":", "-.")
+"""Line styles of the runs that share a colour."""
+
+
+def algo_of(run: Path) -> str:
+    """The run's algorithm from its config.json ("?" where that is missing)."""
+    try:
+        return json.loads((run / CONFIG_FILE).read_text())["td3"]["algo"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return "?"
+
+
+def line_styles(runs: list[Path], by_algo: bool) -> list[dict]:
+    """matplotlib keyword arguments (colour, style, label) for each run."""
+    if not by_algo:
+        return [{"color": f"C{i % 10}", "label": r.name} for i, r in enumerate(runs)]
+    algos = [algo_of(r) for r in runs]
+    colours = {a: f"C{i}" for i, a in enumerate(dict.fromkeys(algos))}
+    out = []
+    for i, (run, algo) in enumerate(zip(runs, algos)):
+        k = algos[:i].count(algo)
+        out.append({"color": colours[algo], "linestyle": STYLES[k % len(STYLES)],
+                    "label": f"{algo}: {run.name}"})
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,6 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("runs", nargs="+", type=Path, help="run folders written by mjcov-train")
     p.add_argument("--out", type=Path, default=Path("runs.png"), metavar="FILE",
                    help="the PNG to write (default: runs.png)")
+    p.add_argument("--by-algo", action="store_true",
+                   help="one colour per algorithm (TD3, DDPG), a line style per run")
     a = p.parse_args(argv)
     missing = [str(r) for r in a.runs if not (r / METRICS_FILE).is_file()]
     if missing:
@@ -35,11 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
-    for run in a.runs:
+    for run, style in zip(a.runs, line_styles(a.runs, a.by_algo)):
         rows = read_metrics(run / METRICS_FILE)
         steps = [r["step"] for r in rows]
         for ax, (key, label, scale) in zip(axes, PANELS):
-            ax.plot(steps, [scale * r[key] for r in rows], marker=".", label=run.name)
+            ax.plot(steps, [scale * r[key] for r in rows], marker=".", **style)
             ax.set(xlabel="env steps", ylabel=label)
             ax.xaxis.set_major_formatter(lambda x, _: f"{x / 1000:g}k")
             ax.grid(alpha=0.3)

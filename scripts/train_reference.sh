@@ -27,6 +27,8 @@ mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$STEPS" \
   --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
   --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
   --collision-onset-penalty 1.0 --stall-limit "$STALL" "$@"
-if [ "$ALGO" = td3 ] && [ "$SEED" = 0 ] && [ "$STALL" = 100 ]; then
+# Only the reference run itself (no extra flags, the default folder) replaces the shipped file.
+if [ "$ALGO" = td3 ] && [ "$SEED" = 0 ] && [ "$STALL" = 100 ] && [ $# -eq 0 ] \
+    && [ "$OUT" = "runs/td3-stall100-s0" ]; then
   python scripts/export_policy.py "$OUT/best.pt" assets/checkpoints/td3_grid40.pt
 fi

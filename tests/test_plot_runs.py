@@ -29,3 +29,23 @@ def test_missing_metrics_is_one_line(tmp_path: Path) -> None:
     r = _run(str(tmp_path / "nothing"), "--out", str(tmp_path / "x.png"))
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.strip() == f"plot_runs: error: no metrics.csv in {tmp_path / 'nothing'}"
+
+
+def test_by_algo_gives_each_algorithm_one_colour(tmp_path: Path) -> None:
+    sys.path.insert(0, str(SCRIPT.parent))
+    try:
+        import plot_runs
+    finally:
+        sys.path.pop(0)
+    runs = []
+    for name, algo in (("a", "td3"), ("b", "ddpg"), ("c", "td3")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "config.json").write_text('{"td3": {"algo": "%s"}}' % algo)
+        runs.append(tmp_path / name)
+    runs.append(tmp_path / "no-config")
+    styles = plot_runs.line_styles(runs, by_algo=True)
+    assert [s["color"] for s in styles] == ["C0", "C1", "C0", "C2"]
+    assert [s["linestyle"] for s in styles] == ["-", "-", "--", "-"]
+    assert styles[2]["label"] == "td3: c" and styles[3]["label"] == "?: no-config"
+    assert [s["color"] for s in plot_runs.line_styles(runs, by_algo=False)] == [
+        "C0", "C1", "C2", "C3"]
