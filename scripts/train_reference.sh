@@ -7,12 +7,15 @@
 # factor 1) that also end after 100 steps without new floor (--stall-limit 100),
 # evaluated every 25k steps on the held-out seeds 10000-10004.
 #
-# The shipped file is best.pt (step 200,000) of the second session's run `td3-stall-s0`:
-# this command with --total-steps 300000, stopped by SIGTERM right after its evaluation
-# at step 200,000 (--total-steps 200000 should give the same run: seeded, one torch
-# thread; not re-run to check). Wall time 49 min on 2 shared vCPUs with two or three
-# other jobs beside it. The ablations of docs/learning.md: STALL=none (td3-s0, 300k
-# steps, 77 min) and ALGO=ddpg STALL=none STEPS=300000 (ddpg-s0, 73 min).
+# The shipped file is best.pt (step 225,000) of the run `td3-stall-s0`: this command
+# with STEPS=300000, stopped by SIGTERM at step 200,000 (second session) and continued to
+# 300,000 with `mjcov-train --resume runs/td3-stall-s0-300k/latest.pt` (third session,
+# on a copy of the run folder). A run without the stop is the same up to step 200,000
+# (seeded, one torch thread) and differs after it: the episode in flight at the stop was
+# dropped. Not re-run uninterrupted to check. Wall time to the shipped step 225,000:
+# 57 min on 2 shared vCPUs with two to five other jobs beside it (71 min to 300,000).
+# The ablations of docs/learning.md: SEED=1, SEED=2; ALGO=ddpg SEED=0|1|2 (TD3 against
+# DDPG, three seeds each, STEPS=200000); STALL=none; and the extra flags below.
 # Further arguments go to mjcov-train after these (a later flag wins), e.g.
 #   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
 set -euo pipefail
@@ -20,7 +23,7 @@ cd "$(dirname "$0")/.."
 ALGO=${ALGO:-td3}
 SEED=${SEED:-0}
 STALL=${STALL:-100}
-STEPS=${STEPS:-200000}
+STEPS=${STEPS:-300000}
 OUT=${OUT:-runs/$ALGO-stall$STALL-s$SEED}
 mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$STEPS" \
   --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
