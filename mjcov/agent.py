@@ -51,7 +51,8 @@ class TD3Config:
     mjcov.noise); 0: independent noise (Fujimoto's); 0.9: swings of about 10 steps (1 s)."""
     n_step: int = 1
     """Rewards summed per stored transition (n-step returns; the bootstrap is discounted by
-    gamma ** n); 1: Fujimoto's one-step targets."""
+    gamma ** n); 1: Fujimoto's one-step targets. A stop and resume drops the at most n-1
+    steps still waiting for their rewards."""
     actor_init_scale: float = 3e-3
     """The actor's last layer starts in U(-s, s), so tanh starts far from saturation."""
     preact_penalty: float = 1e-3
