@@ -88,8 +88,8 @@ def make_policy(spec: str, seed: int):
     """(label, policy) for a spec: a planner or 'random' by name, or 'td3:PATH'/'ddpg:PATH'."""
     from mjcov.rollout import load_policy
 
-    label, _, path = spec.partition(":")
-    if path and label in ("td3", "ddpg"):
+    if is_network(spec):
+        label, _, path = spec.partition(":")
         return label, load_policy(path, seed=seed)
     return spec, load_policy(spec, seed=seed)
 
@@ -144,16 +144,27 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
 def _run(job: tuple[str, int, int, int | None, bool]) -> dict[str, Any]:
     """One episode in a worker (or in this process with one worker)."""
     spec, grid, seed, max_steps, keep_path = job
-    if ":" in spec:  # a network: one torch thread per episode process is fastest, and
+    if is_network(spec):  # one torch thread per episode process is fastest, and
         import torch  # several threads crawl on a busy machine (docs/benchmarks.md)
 
         torch.set_num_threads(1)
     return run_episode(spec, grid, seed, max_steps, keep_path=keep_path)
 
 
+def spec_of(rec: dict[str, Any]) -> str:
+    """The policy spec a record was run with (records older than "spec": its label)."""
+    return rec.get("spec", rec["policy"])
+
+
+def is_network(spec: str) -> bool:
+    """Whether a policy spec names a checkpoint ('td3:PATH', 'ddpg:PATH')."""
+    label, _, path = spec.partition(":")
+    return bool(path) and label in ("td3", "ddpg")
+
+
 def episode_key(rec: dict[str, Any]) -> tuple[str, int, int]:
     """(policy spec, grid size, seed): what identifies an episode across runs."""
-    return rec.get("spec", rec["policy"]), rec["grid_size"], rec["seed"]
+    return spec_of(rec), rec["grid_size"], rec["seed"]
 
 
 def load_records(path: Path) -> list[dict[str, Any]]:

@@ -7,6 +7,7 @@ run when its pages are first touched.
 
 from __future__ import annotations
 
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -141,7 +142,7 @@ class NStepWriter:
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"n_step={n!r} must be a positive integer")
         self.buffer, self.n, self.gamma = buffer, n, gamma
-        self.pending: list[tuple[np.ndarray, np.ndarray, float]] = []
+        self.pending: deque[tuple[np.ndarray, np.ndarray, float]] = deque()
 
     def add(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
             terminated: bool, truncated: bool) -> None:
@@ -160,9 +161,5 @@ class NStepWriter:
         ret = 0.0
         for _, _, r in reversed(self.pending):
             ret = r + self.gamma * ret
-        obs, action, _ = self.pending.pop(0)
+        obs, action, _ = self.pending.popleft()
         self.buffer.add(obs, action, ret, next_obs, terminated, steps=len(self.pending) + 1)
-
-    def clear(self) -> None:
-        """Drop the steps still waiting (an episode abandoned without its end)."""
-        self.pending.clear()

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from mjcov.evaluate import spec_of
+
 RESULTS_MD = "results.md"
 COVERAGE_PLOT = "coverage_vs_length.png"
 PATHS_PLOT = "paths.png"
@@ -45,8 +47,8 @@ def mean_ci(values: list[float]) -> tuple[float, float]:
 def row_name(rec: dict[str, Any], records: list[dict[str, Any]]) -> str:
     """The policy's name in tables and figures: its label ("td3"), or, where two
     checkpoints share a label, the label and the checkpoint ("td3 (run-a/best.pt)")."""
-    spec = rec.get("spec", rec["policy"])
-    shared = {r.get("spec", r["policy"]) for r in records if r["policy"] == rec["policy"]}
+    spec = spec_of(rec)
+    shared = {spec_of(r) for r in records if r["policy"] == rec["policy"]}
     if len(shared) < 2 or ":" not in spec:
         return rec["policy"]
     path = Path(spec.split(":", 1)[1])
@@ -58,7 +60,7 @@ def group(records: list[dict[str, Any]]) -> dict[tuple[int, str], list[dict[str,
     out: dict[tuple[int, str], list[dict[str, Any]]] = defaultdict(list)
     names = {}
     for r in records:
-        spec = r.get("spec", r["policy"])
+        spec = spec_of(r)
         if spec not in names:
             names[spec] = row_name(r, records)
         out[(r["grid_size"], names[spec])].append(r)
@@ -110,7 +112,7 @@ def runs_markdown(records: list[dict[str, Any]]) -> str:
         specs: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
         for r in records:
             if r["grid_size"] == grid:
-                specs[r["policy"]][r.get("spec", r["policy"])].append(r)
+                specs[r["policy"]][spec_of(r)].append(r)
         multi = {label: runs for label, runs in specs.items() if len(runs) > 1}
         if not multi:
             continue

@@ -211,7 +211,6 @@ class Trainer:
     def _reset(self) -> np.ndarray:
         seed = int(self.seed_rng.integers(*TRAIN_SEEDS, dtype=np.uint64))
         self.noise.reset()
-        self.writer.clear()
         obs, _ = self.env.reset(seed=seed)
         return obs
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md).
+# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md):
+#   EXPORT=1 scripts/train_reference.sh   (EXPORT=1 writes the run's best.pt over it)
 #
 # TD3 (Fujimoto's defaults, 256x256 MLPs) on MjCoverage-v0 at grid 40 with the shaped
 # reward (new floor per m², a time penalty, a per-contact-onset penalty; equation (1)'s
@@ -25,13 +26,12 @@ SEED=${SEED:-0}
 STALL=${STALL:-100}
 STEPS=${STEPS:-300000}
 OUT=${OUT:-runs/$ALGO-stall$STALL-s$SEED}
+EXPORT=${EXPORT:-0}
 mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$STEPS" \
   --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
   --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
   --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
   --collision-onset-penalty 1.0 --stall-limit "$STALL" "$@"
-# Only the reference run itself (no extra flags, the default folder) replaces the shipped file.
-if [ "$ALGO" = td3 ] && [ "$SEED" = 0 ] && [ "$STALL" = 100 ] && [ $# -eq 0 ] \
-    && [ "$OUT" = "runs/td3-stall100-s0" ]; then
+if [ "$EXPORT" = 1 ]; then  # only when asked: ablations must not replace the shipped file
   python scripts/export_policy.py "$OUT/best.pt" assets/checkpoints/td3_grid40.pt
 fi
