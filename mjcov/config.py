@@ -83,10 +83,13 @@ class RewardConfig:
     """Shaping: reward per m² of newly covered floor, the same at every map size (0: off)."""
     time_penalty: float = 0.0
     """Shaping: penalty per env step, so that standing still costs (0: off)."""
+    frontier_weight: float = 0.0
+    """Shaping: reward per metre the robot comes closer to the nearest reachable floor not
+    yet covered (potential-based: it sums to weight x (first - last distance)). 0: off."""
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "collision_penalty", "collision_onset_penalty",
-                     "area_weight", "time_penalty"):
+                     "area_weight", "time_penalty", "frontier_weight"):
             check_range(name, getattr(self, name), 0.0, 1e6)
 
 

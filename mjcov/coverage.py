@@ -53,6 +53,7 @@ class CoverageGrid:
         self.unique = 0
         self.covered_reachable = 0
         self._under: set[int] = set()
+        self._open = np.flatnonzero(reachable.ravel())  # reachable, maybe not covered yet
 
     def mark(self, cells: list[int]) -> list[int]:
         """Record the footprint ``cells`` of this step; return the cells covered for the first time."""
@@ -78,6 +79,20 @@ class CoverageGrid:
     def overlap(self) -> float:
         """(swept - unique) / unique: 0 when no cell was ever entered twice."""
         return (self.swept - self.unique) / self.unique if self.unique else 0.0
+
+    def nearest_uncovered(self, x: float, y: float, cell: float) -> float:
+        """Distance from (x, y) to the centre of the nearest reachable cell not yet covered
+        (0 when none is left), straight-line, in the units of ``cell``.
+
+        Costs O(uncovered reachable cells): for reward shaping, not the default step."""
+        keep = ~self.covered[self._open]
+        if not keep.all():
+            self._open = self._open[keep]
+        if self._open.size == 0:
+            return 0.0
+        ix, iy = np.divmod(self._open, self.n)
+        d2 = (ix + 0.5 - x / cell) ** 2 + (iy + 0.5 - y / cell) ** 2
+        return float(np.sqrt(d2.min())) * cell
 
     def covered_grid(self) -> np.ndarray:
         """(N, N) bool view of the covered cells."""

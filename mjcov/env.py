@@ -59,7 +59,10 @@ class CoverageEnv(gym.Env):
     ``reward_collision = -collision_penalty`` on each step that ends with the chassis
     touching a wall or a box, minus ``collision_onset_penalty`` on a step whose contact
     began then. Shaping terms, 0 by default: ``reward_area = area_weight * (new floor in
-    m²)`` (the same at every map size) and ``reward_time = -time_penalty`` per step.
+    m²)`` (the same at every map size), ``reward_time = -time_penalty`` per step, and
+    ``reward_frontier = frontier_weight * (d_{t-1} - d_t)``, d the straight-line distance
+    from the robot's centre to the nearest reachable cell not yet covered (potential-based
+    shaping; computed only when its weight is not 0).
 
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed
@@ -89,7 +92,7 @@ class CoverageEnv(gym.Env):
     A bad value raises ValueError naming the argument and its accepted range.
 
     ## Version History
-    - v0: initial version.
+    - v0: initial version (the ``frontier_weight`` term added later, off by default).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -132,6 +135,7 @@ class CoverageEnv(gym.Env):
         self._obs = np.zeros(self.observation_space.shape, np.float32)
         self._pose = self.sim.pose()
         self._sense()
+        self._frontier = self._frontier_distance()
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -165,8 +169,9 @@ class CoverageEnv(gym.Env):
         self._sense()
         self.steps += 1
         gain = self.grid.coverage - before
+        frontier, self._frontier = self._frontier, self._frontier_distance()
         terms = reward_terms(self.config.reward, gain, dist, touching, onset,
-                             gain * self._area)
+                             gain * self._area, 0.0 if unstable else frontier - self._frontier)
         terminated = (self.grid.coverage >= self.config.coverage_goal
                       or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
         self._stalled = 0 if gain > 0 else self._stalled + 1
@@ -220,6 +225,15 @@ class CoverageEnv(gym.Env):
             speed, yaw_rate, math.sin(yaw), math.cos(yaw), *self._action]
         a, b, shape = lay["maps"]
         self.maps.crops(x, y, c, obs[a:b].reshape(shape))
+
+    def _frontier_distance(self) -> float:
+        """Metres to the nearest uncovered reachable cell: computed only when the
+        frontier term is on (it reads the true reachable area, as the coverage reward
+        does; the observation never holds it)."""
+        if not self.config.reward.frontier_weight:
+            return 0.0
+        x, y, _ = self._pose
+        return self.grid.nearest_uncovered(x, y, self.config.world.cell_size)
 
     def _in_arena(self, x: float, y: float) -> bool:
         side = self.config.world.arena_side

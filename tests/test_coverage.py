@@ -79,3 +79,18 @@ def test_crop_is_centred_on_the_robot():
     out = np.zeros((1, 2, 4, 4), np.float32)
     maps.crops(0.35, 0.55, 0.1, out)     # robot in cell (3, 5): crop rows 1..4, cols 3..6
     assert out[0, COVERAGE].sum() == 1.0 and out[0, COVERAGE, 2, 2] == 1.0
+
+
+def test_nearest_uncovered_hand_computed():
+    reachable = np.ones((3, 3), dtype=bool)
+    grid = CoverageGrid(reachable)
+    assert grid.nearest_uncovered(0.5, 0.5, 1.0) == pytest.approx(0.0)  # its own cell is open
+    grid.mark([0, 1, 3])  # cells (0,0), (0,1), (1,0)
+    assert grid.nearest_uncovered(0.5, 0.5, 1.0) == pytest.approx(2**0.5)  # cell (1,1)
+    assert grid.nearest_uncovered(0.05, 0.05, 0.1) == pytest.approx(0.1 * 2**0.5)  # units
+    reachable[1, 1] = False
+    grid = CoverageGrid(reachable)
+    grid.mark([0, 1, 3])
+    assert grid.nearest_uncovered(0.5, 0.5, 1.0) == pytest.approx(2.0)  # (0,2) or (2,0)
+    grid.mark([k for k in range(9) if k != 4])  # all reachable cells covered
+    assert grid.nearest_uncovered(0.5, 0.5, 1.0) == 0.0

@@ -65,7 +65,8 @@ def test_same_seed_same_world_and_trajectory():
     assert not np.array_equal(b1, b3)
 
 
-SHAPED = dict(area_weight=50.0, time_penalty=0.05, collision_onset_penalty=2.0)
+SHAPED = dict(area_weight=50.0, time_penalty=0.05, collision_onset_penalty=2.0,
+              frontier_weight=2.0)
 
 
 @pytest.mark.parametrize("kwargs", [{}, SHAPED], ids=["paper", "shaped"])
@@ -91,6 +92,23 @@ def test_reward_terms_sum_info_keys_and_monotone_coverage(kwargs):
         if te or tr:
             break
     assert info["path_length"] > 1.0 and info["coverage"] > 0.02
+
+
+def test_frontier_term_telescopes_to_the_change_in_distance():
+    env = make(frontier_weight=2.0).unwrapped
+    env.reset(seed=4)
+    first, total = env._frontier, 0.0
+    assert first > 0.0  # the start footprint is covered; the nearest open cell lies beyond
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        *_, info = env.step(rng.uniform(-1, 1, 2))
+        total += info["reward_frontier"]
+    x, y, _ = env.sim.pose()
+    last = env.grid.nearest_uncovered(x, y, env.config.world.cell_size)
+    assert total == pytest.approx(2.0 * (first - last), abs=1e-9)
+    off = make().unwrapped
+    off.reset(seed=4)
+    assert off._frontier == 0.0  # weight 0: not computed
 
 
 def test_random_control_long_run_has_zero_mujoco_warnings():

@@ -47,3 +47,15 @@ def test_shaping_is_off_by_default():
 def test_bad_shaping_weight_is_rejected(name):
     with pytest.raises(ValueError, match=name):
         RewardConfig(**{name: float("nan")})
+
+
+def test_frontier_term_is_weight_times_metres_closer():
+    cfg = RewardConfig(frontier_weight=2.0)
+    assert reward_terms(cfg, 0.0, 0.0, False, frontier_gain=0.05)["reward_frontier"] == (
+        pytest.approx(0.1))
+    assert reward_terms(cfg, 0.0, 0.0, False, frontier_gain=-1.5)["reward_frontier"] == (
+        pytest.approx(-3.0))
+    assert reward_terms(RewardConfig(), 0.0, 0.0, False, frontier_gain=1.0)[
+        "reward_frontier"] == 0.0
+    with pytest.raises(ValueError, match="frontier_weight"):
+        RewardConfig(frontier_weight=-1.0)
