@@ -3,7 +3,9 @@
 The worlds are split between this process and worker processes (one per CPU by
 default), each stepping its share (mjcov.worlds): a Python process per share, because
 the serial Python part of a step (sensing, coverage, reward: about a third of it) is what
-limits one process, and threads share one GIL (docs/benchmarks.md). With one process,
+limits one process, and threads share one GIL (docs/benchmarks.md). Every world writes
+its results, infos included, into its rows of shared arrays (mjcov.stepbuffers), from
+which the batch is read: nothing is pickled per step. With one process,
 the physics of all worlds runs in one ``mujoco.batch`` call on MuJoCo's C threads.
 Gymnasium's ``make_vec("MjCoverage-v0", num_envs=n)`` builds it.
 """
@@ -20,7 +22,8 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from mjcov.env import CoverageEnv
-from mjcov.worlds import Remote, Worlds, answer
+from mjcov.stepbuffers import InfoSchema, StepBuffers
+from mjcov.worlds import Remote, Worlds, answer, context
 
 
 def usable_cpus() -> int:
@@ -28,6 +31,17 @@ def usable_cpus() -> int:
     if hasattr(os, "sched_getaffinity"):
         return max(1, len(os.sched_getaffinity(0)))
     return os.cpu_count() or 1
+
+
+def _probe(kwargs: dict[str, Any]) -> tuple[InfoSchema, int]:
+    """The info schema and observation size of the worlds, from one throwaway step."""
+    probe = CoverageEnv(**kwargs)
+    try:
+        probe.reset(seed=0)
+        info = probe.step(np.zeros(2, np.float32))[4]
+        return InfoSchema(info), int(np.prod(probe.observation_space.shape))
+    finally:
+        probe.close()
 
 
 class CoverageVectorEnv(gym.vector.VectorEnv):
@@ -59,14 +73,18 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
             raise ValueError(f"processes={processes!r} must be an integer in [1, {num_envs}]")
         self.num_envs = num_envs
         sizes = [len(part) for part in np.array_split(np.arange(num_envs), procs)]
+        bounds = np.cumsum([0] + sizes).tolist()
+        schema, obs_dim = _probe(kwargs)  # bad args fail here, in this process
+        ctx = context(rendering)
+        self.buffers = StepBuffers(num_envs, obs_dim, schema,
+                                   allocate=(lambda n: ctx.RawArray("b", n)) if procs > 1 else None)
         threads = 1 if procs > 1 else min(num_envs, usable_cpus())
-        self.local = Worlds(sizes[0], threads, kwargs)  # bad args fail here, in this process
+        self.local = Worlds(sizes[0], threads, kwargs, self.buffers.rows(0, sizes[0]))
         self.remotes: list[Remote] = []
         self.sizes = sizes
-        obs_dim = int(np.prod(self.local.envs[0].observation_space.shape))
         try:
-            for n in sizes[1:]:
-                self.remotes.append(Remote(n, obs_dim, kwargs, tuple(self.remotes)))
+            for a, b in zip(bounds[1:-1], bounds[2:]):
+                self.remotes.append(Remote(self.buffers, (a, b), kwargs, ctx, tuple(self.remotes)))
         except BaseException:
             self.close_extras()
             raise
@@ -90,9 +108,8 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         parts = self._split(seeds)
         for remote, part in zip(self.remotes, parts[1:]):
             remote.send("reset", (part, options))
-        first, *rest = self._gather(lambda: self.local.reset(parts[0], options))
-        outs = [first] + [(r[0], r[4]) for r in rest]  # a worker answers as for a step
-        return np.concatenate([o[0] for o in outs]), self._infos(sum((o[1] for o in outs), []))
+        self._gather(lambda: self.local.reset(parts[0], options))
+        return self.buffers.arrays["obs"].copy(), self.buffers.batched_infos()
 
     def step(self, actions):
         actions = np.asarray(actions)
@@ -103,34 +120,27 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
             i = int(bad[0])
             raise ValueError(f"actions[{i}]={actions[i].tolist()} must be finite; "
                              f"accepted: [-1, 1] each")
-        parts = self._split(actions)
-        for remote, part in zip(self.remotes, parts[1:]):
-            remote.step(part)
-        outs = self._gather(lambda: self.local.step(parts[0]))
-        obs, rew, term, trunc = (np.concatenate([o[k] for o in outs]) for k in range(4))
-        return obs, rew, term, trunc, self._infos(sum((o[4] for o in outs), []))
+        self.buffers.arrays["actions"][:] = actions
+        for remote in self.remotes:
+            remote.step()
+        self._gather(self.local.step)
+        a = self.buffers.arrays
+        return (a["obs"].copy(), a["reward"].copy(), a["terminated"].copy(),
+                a["truncated"].copy(), self.buffers.batched_infos())
 
-    def _gather(self, local: Callable[[], Any]) -> list:
-        """Run ``local()`` here while the workers work: [its result, *the workers']."""
+    def _gather(self, local: Callable[[], None]) -> None:
+        """Run ``local()`` here while the workers work; then wait for every worker."""
         try:
-            outs = [local()]
+            local()
         finally:  # every worker's answer is read, even when this process failed
-            answers = [answer(r.results) for r in self.remotes]
+            answers = [answer(r.receive) for r in self.remotes]
         for a in answers:
             if isinstance(a, BaseException):
                 raise a
-        return outs + answers
 
     def _split(self, items) -> list:
         bounds = np.cumsum([0] + self.sizes)
         return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
-
-    def _infos(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
-        """Gymnasium's batched info dict (``key`` and its mask ``_key``)."""
-        out: dict[str, Any] = {}
-        for i, info in enumerate(infos):
-            out = self._add_info(out, info, i)
-        return out
 
     def render(self):
         for remote in self.remotes:

@@ -2,15 +2,16 @@
 
 ``Worlds`` steps some CoverageEnvs with next-step autoreset, their physics in one
 ``mujoco.batch`` call when it has several C threads to use (mjcov.batchphysics).
-``Remote`` runs a ``Worlds`` in a worker process: commands and info dicts go through a
-pipe, actions and step results through shared memory. Both ends poll briefly before they
-block, because a vCPU that goes idle between two env steps is slow to wake on these VMs
-(docs/benchmarks.md).
+``Remote`` runs a ``Worlds`` in a worker process: a step is one semaphore each way, its
+actions, results and infos in shared memory (mjcov.stepbuffers); other commands and
+errors go through a pipe. Both ends poll briefly before they block, because a vCPU that
+goes idle between two env steps is slow to wake on these VMs (docs/benchmarks.md).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import pickle
 import signal
 import time
@@ -21,56 +22,57 @@ import numpy as np
 
 from mjcov.batchphysics import BatchPhysics
 from mjcov.env import CoverageEnv
+from mjcov.stepbuffers import InfoSchema, Rows, StepBuffers
 
 WORKER_TIMEOUT_S = 120.0
 """Longest wait for a worker process's answer before the vector env gives up."""
 
 
 class Worlds:
-    """Some CoverageEnvs in this process, with next-step autoreset.
+    """Some CoverageEnvs in this process, with next-step autoreset, writing their results
+    into ``rows`` (mjcov.stepbuffers: shared with the vector env when in a worker).
 
     With ``nthread`` > 1 their physics runs in one ``mujoco.batch`` call on that many C
     threads (mjcov.batchphysics); with 1, each world steps on its own, which is faster
     for one thread (no batch state copies)."""
 
-    def __init__(self, num: int, nthread: int, kwargs: dict[str, Any]) -> None:
+    def __init__(self, num: int, nthread: int, kwargs: dict[str, Any], rows: Rows) -> None:
         self.envs = [CoverageEnv(**kwargs) for _ in range(num)]
         self.physics = BatchPhysics(self.envs, nthread) if nthread > 1 else None
         self.done = np.zeros(num, dtype=bool)
+        self.rows = rows
 
-    def reset(self, seeds: list[int | None], options: dict | None):
-        results = [env.reset(seed=s, options=options) for env, s in zip(self.envs, seeds)]
+    def reset(self, seeds: list[int | None], options: dict | None) -> None:
+        for i, (env, seed) in enumerate(zip(self.envs, seeds)):
+            obs, info = env.reset(seed=seed, options=options)
+            self.rows.write(i, obs, 0.0, False, False, info)
         if self.physics is not None:
             self.physics.load(list(range(len(self.envs))))
         self.done[:] = False
-        return np.stack([r[0] for r in results]), [r[1] for r in results]
 
-    def step(self, actions: np.ndarray):
-        """(obs, rewards, terminated, truncated, infos) with next-step autoreset."""
-        results, resets = self._step_live(actions), []
-        for i, env in enumerate(self.envs):
-            if self.done[i]:
-                obs, info = env.reset()
-                results[i] = (obs, 0.0, False, False, info)
-                resets.append(i)
-        if resets and self.physics is not None:
-            self.physics.load(resets)
-        terminated = np.array([r[2] for r in results], dtype=bool)
-        truncated = np.array([r[3] for r in results], dtype=bool)
-        self.done = terminated | truncated
-        return (np.stack([r[0] for r in results]), np.array([r[1] for r in results]),
-                terminated, truncated, [r[4] for r in results])
-
-    def _step_live(self, actions: np.ndarray) -> list:
-        """Step the worlds that are not done; None for the others."""
-        live = [i for i in range(len(self.envs)) if not self.done[i]]
+    def step(self) -> None:
+        """Step every world on its row's action (a world that ended resets instead)."""
+        actions, rows = self.rows.actions, self.rows
+        ended = np.flatnonzero(self.done).tolist()
+        live = np.flatnonzero(~self.done).tolist()
         if self.physics is None:
-            out = {i: self.envs[i].step(actions[i]) for i in live}
+            for i in live:
+                obs, reward, term, trunc, info = self.envs[i].step(actions[i])
+                rows.write(i, obs, reward, term, trunc, info)
+                self.done[i] = term or trunc
         else:
             controls = {i: self.envs[i].begin_step(actions[i]) for i in live}
             unstable = self.physics.step(controls) if controls else {}
-            out = {i: self.envs[i].finish_step(unstable[i]) for i in live}
-        return [out.get(i) for i in range(len(self.envs))]
+            for i in live:
+                obs, reward, term, trunc, info = self.envs[i].finish_step(unstable[i])
+                rows.write(i, obs, reward, term, trunc, info)
+                self.done[i] = term or trunc
+        for i in ended:
+            obs, info = self.envs[i].reset()
+            rows.write(i, obs, 0.0, False, False, info)
+            self.done[i] = False
+        if ended and self.physics is not None:
+            self.physics.load(ended)
 
     def render(self) -> list:
         return [env.render() for env in self.envs]
@@ -80,74 +82,82 @@ class Worlds:
             env.close()
 
 
-_SHARED = (("actions", np.float32, 2), ("obs", np.float32, None), ("reward", np.float64, 1),
-           ("terminated", np.bool_, 1), ("truncated", np.bool_, 1))
-"""(name, dtype, width per world; None: the observation size) of the shared arrays."""
-
-
-def _views(raws: dict[str, Any], num: int, obs_dim: int) -> dict[str, np.ndarray]:
-    """numpy views of the shared buffers: actions in, step results out."""
-    out = {}
-    for name, dtype, width in _SHARED:
-        shape = (num,) if width == 1 else (num, width or obs_dim)
-        out[name] = np.frombuffer(raws[name], dtype=dtype).reshape(shape)
-    return out
-
-
 SPIN_S = 0.002
-"""Seconds a process polls its pipe before it blocks: a vCPU that goes idle between two
-env steps is slow to wake on these VMs (docs/benchmarks.md)."""
+"""Seconds a process polls for its next command or answer before it blocks: a vCPU that
+goes idle between two env steps is slow to wake on these VMs (docs/benchmarks.md)."""
+
+_STEP, _PIPE = 0, 1
+"""Commands: step on the shared actions; read a command from the pipe."""
+_OK, _ERROR, _ANSWER = 0, 1, 2
+"""Answers: done (results in shared memory); an exception in the pipe; a value in it."""
 
 
-def _spin(conn) -> None:
-    """Poll ``conn`` for up to SPIN_S, so that an answer due soon is caught awake."""
+def _wait(sem, alive: Callable[[], bool], timeout: float) -> bool:
+    """Acquire ``sem``: poll for SPIN_S, then block in short slices while ``alive()``.
+    False if ``alive()`` turned false or ``timeout`` seconds passed."""
     end = time.perf_counter() + SPIN_S
-    while not conn.poll(0) and time.perf_counter() < end:
-        pass
+    while time.perf_counter() < end:
+        if sem.acquire(False):
+            return True
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if sem.acquire(True, 0.25):
+            return True
+        if not alive():
+            return False
+    return False
 
 
-def _serve(conn, parent_ends: list, raws: dict[str, Any], num: int, obs_dim: int,
+def _serve(conn, parent_ends: list, link: dict[str, Any], raws: dict[str, Any],
+           rows: tuple[int, int], shape: tuple[int, int, InfoSchema],
            kwargs: dict[str, Any]) -> None:
-    """A worker process: runs its Worlds on commands from ``conn`` until 'close'.
+    """A worker process: runs its Worlds until 'close' or until its parent is gone.
 
-    Arrays travel through shared memory; only the info dicts go through the pipe. Ctrl-C
-    is the parent's to handle (it closes the worker); a parent that dies closes the pipe,
-    and the worker ends quietly."""
+    A step is a semaphore each way, its arrays in shared memory; other commands, and
+    errors, go through the pipe. Ctrl-C is the parent's to handle (it closes the worker)."""
     for end in parent_ends:  # a forked child holds the parent's ends too: no EOF without this
         end.close()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not a handler inherited from the parent
+    parent, codes = os.getppid(), np.frombuffer(link["codes"], dtype=np.int32)
+    go, done = link["go"], link["done"]
+
+    def reply(code: int, payload: Any = None) -> None:
+        if code != _OK:
+            conn.send(payload)
+        codes[1] = code
+        done.release()
+
     try:
-        worlds, io = Worlds(num, 1, kwargs), _views(raws, num, obs_dim)
+        buffers = StepBuffers(shape[0], shape[1], shape[2], raws=raws)
+        worlds = Worlds(rows[1] - rows[0], 1, kwargs, buffers.rows(*rows))
     except BaseException as exc:  # reported to the parent, which raises it
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        reply(_ERROR, RuntimeError(f"{type(exc).__name__}: {exc}"))
         return
-    conn.send(("ok", None))
-    while True:
+    reply(_OK)
+    while _wait(go, lambda: os.getppid() == parent, float("inf")):
         try:
-            _spin(conn)
-            cmd, arg = conn.recv()
-        except (EOFError, OSError):  # the parent is gone
-            worlds.close()
-            return
-        try:
-            if cmd == "close":
-                worlds.close()
-                conn.send(("ok", None))
-                return
-            if cmd == "render":
-                conn.send(("ok", worlds.render()))
+            if codes[0] == _STEP:
+                worlds.step()
+                reply(_OK)
                 continue
-            if cmd == "reset":
-                io["obs"][:], infos = worlds.reset(*arg)
-            elif cmd != "step":
-                raise RuntimeError(f"unknown command {cmd!r}")
+            cmd, arg = conn.recv()
+            if cmd == "close":
+                break
+            if cmd == "render":
+                reply(_ANSWER, worlds.render())
+            elif cmd == "reset":
+                worlds.reset(*arg)
+                reply(_OK)
             else:
-                io["obs"][:], io["reward"][:], io["terminated"][:], io["truncated"][:], infos = (
-                    worlds.step(io["actions"]))
-            conn.send(("ok", infos))
+                raise RuntimeError(f"unknown command {cmd!r}")
+        except (EOFError, OSError):  # the parent is gone
+            break
         except BaseException as exc:
-            conn.send(("error", _portable(exc)))
+            reply(_ERROR, _portable(exc))
+    worlds.close()
+    if os.getppid() == parent:
+        reply(_OK)
 
 
 def _portable(exc: BaseException) -> BaseException:
@@ -159,59 +169,60 @@ def _portable(exc: BaseException) -> BaseException:
         return RuntimeError(f"{type(exc).__name__}: {exc}")
 
 
-class Remote:
-    """Worlds in a worker process: a pipe for commands and infos, shared arrays for the rest."""
+def context(rendering: bool):
+    """The multiprocessing context for workers: fork where there is one (spawn would
+    re-import the user's __main__, which breaks scripts without an ``if __name__ ==
+    "__main__"`` guard), but spawn for rendering: a forked child cannot make a GL context
+    once its parent has one."""
+    fork = "fork" in mp.get_all_start_methods() and not rendering
+    return mp.get_context("fork" if fork else "spawn")
 
-    def __init__(self, num: int, obs_dim: int, kwargs: dict[str, Any],
-                 others: tuple["Remote", ...] = ()) -> None:
-        """``others``: the workers started before this one, whose pipe ends it closes."""
-        # fork where there is one: spawn would re-import the user's __main__, which breaks
-        # scripts without an ``if __name__ == "__main__"`` guard. The child only builds
-        # its own worlds; it uses nothing of the parent's threads. But a forked child
-        # cannot make a GL context once the parent has one: renderers start clean.
-        rendering = kwargs.get("render_mode") is not None
-        fork = "fork" in mp.get_all_start_methods() and not rendering
-        ctx = mp.get_context("fork" if fork else "spawn")
-        raws = {name: ctx.RawArray("b", num * (width or obs_dim) * np.dtype(dtype).itemsize)
-                for name, dtype, width in _SHARED}
-        self.io = _views(raws, num, obs_dim)
+
+class Remote:
+    """Worlds ``rows`` of ``buffers`` stepped in a worker process."""
+
+    def __init__(self, buffers: StepBuffers, rows: tuple[int, int], kwargs: dict[str, Any],
+                 ctx, others: tuple["Remote", ...] = ()) -> None:
+        """``others``: the workers started before this one, whose pipe ends it closes;
+        ``buffers`` must have been allocated in ``ctx``'s shared memory."""
+        self.link = {"go": ctx.Semaphore(0), "done": ctx.Semaphore(0),
+                     "codes": ctx.RawArray("i", 2)}  # [command, answer]
+        self.codes = np.frombuffer(self.link["codes"], dtype=np.int32)
         self.conn, child = ctx.Pipe()
         ends = [self.conn, *(r.conn for r in others)]
-        self.proc = ctx.Process(target=_serve, args=(child, ends, raws, num, obs_dim, kwargs),
-                                daemon=True, name="mjcov-vector-worker")
+        shape = (buffers.num, buffers.obs_dim, buffers.schema)
+        self.proc = ctx.Process(target=_serve, daemon=True, name="mjcov-vector-worker",
+                                args=(child, ends, self.link, buffers.raws, rows, shape, kwargs))
         self.proc.start()
         child.close()
         self.receive()
 
     def send(self, cmd: str, arg: Any = None) -> None:
+        """A command through the pipe (reset, render, close); ``receive`` its answer."""
         self.conn.send((cmd, arg))
+        self.codes[0] = _PIPE
+        self.link["go"].release()
 
-    def step(self, actions: np.ndarray) -> None:
-        self.io["actions"][:] = actions
-        self.send("step")
+    def step(self) -> None:
+        """Step on the actions already in the shared rows; ``receive`` when done."""
+        self.codes[0] = _STEP
+        self.link["go"].release()
 
     def receive(self) -> Any:
-        _spin(self.conn)
-        if not self.conn.poll(WORKER_TIMEOUT_S):
+        """Wait for the answer to the last command: None, or what it sent back."""
+        if not _wait(self.link["done"], self.proc.is_alive, WORKER_TIMEOUT_S):
+            if not self.proc.is_alive():
+                raise RuntimeError("the vector env's worker process died")
             raise RuntimeError(f"the vector env's worker process gave no answer in "
                                f"{WORKER_TIMEOUT_S:g} s")
-        try:
-            status, out = self.conn.recv()
-        except EOFError:
-            raise RuntimeError("the vector env's worker process died") from None
-        if status == "error":
-            if isinstance(out, BaseException):
-                out.add_note("(raised in the vector env's worker process)")
-                raise out
-            raise RuntimeError(f"in the vector env's worker process: {out}")
+        code = int(self.codes[1])
+        if code == _OK:
+            return None
+        out = self.conn.recv()
+        if code == _ERROR:
+            out.add_note("(raised in the vector env's worker process)")
+            raise out
         return out
-
-    def results(self) -> tuple:
-        """The last step's (obs, rewards, terminated, truncated, infos): views of the
-        shared arrays, valid until the next command (the vector env concatenates them)."""
-        infos = self.receive()
-        io = self.io
-        return io["obs"], io["reward"], io["terminated"], io["truncated"], infos
 
     def close(self) -> None:
         if self.proc.is_alive():

@@ -60,13 +60,17 @@ def time_env_and_raw(kwargs: dict, steps: int, seed: int) -> dict[str, float]:
     return {"env_us": env_us, "raw_us": raw_us, "reset_s": reset_s}
 
 
-def time_vector(num_envs: int, steps: int, seed: int) -> dict[str, float]:
-    """Env steps/s of one env and of the native vector env, side by side."""
+def time_vector(num_envs: int, steps: int, seed: int, warmup: int = 50) -> dict[str, float]:
+    """Env steps/s of one env and of the native vector env, side by side, each after
+    ``warmup`` untimed steps (a fresh worker's first steps fault its pages in)."""
+    n = steps // num_envs * 2  # vector steps timed
     single = CoverageEnv()
     single.reset(seed=seed)
-    acts = actions(steps, seed)
+    acts = actions(warmup + max(steps, n), seed)
+    for a in acts[:warmup]:
+        single.step(a)
     t = time.perf_counter()
-    for a in acts:
+    for a in acts[warmup:warmup + steps]:
         _, _, te, tr, _ = single.step(a)
         if te or tr:
             single.reset()
@@ -75,10 +79,12 @@ def time_vector(num_envs: int, steps: int, seed: int) -> dict[str, float]:
     assert isinstance(venv.unwrapped, CoverageVectorEnv)
     venv.reset(seed=seed)
     batch = np.repeat(acts[:, None, :], num_envs, axis=1)
-    t = time.perf_counter()
-    for a in batch[: steps // num_envs * 2]:
+    for a in batch[:warmup]:
         venv.step(a)
-    vec = (steps // num_envs * 2) * num_envs / (time.perf_counter() - t)
+    t = time.perf_counter()
+    for a in batch[warmup:warmup + n]:
+        venv.step(a)
+    vec = n * num_envs / (time.perf_counter() - t)
     venv.close()
     return {"single_sps": one, "vector_sps": vec}
 

@@ -142,3 +142,19 @@ def test_worker_ends_when_its_parent_is_gone():
     else:
         raise AssertionError(f"worker {pid} still running after its parent exited")
     assert "Traceback" not in out.stderr
+
+
+def test_a_dead_worker_is_an_error_not_a_hang():
+    import os
+    import signal
+    import time
+
+    venv = CoverageVectorEnv(2, processes=2)
+    venv.reset(seed=0)
+    os.kill(venv.remotes[0].proc.pid, signal.SIGKILL)
+    venv.remotes[0].proc.join(timeout=5)
+    t = time.monotonic()
+    with pytest.raises(RuntimeError, match="worker process died"):
+        venv.step(np.zeros((2, 2), np.float32))
+    assert time.monotonic() - t < 5.0
+    venv.close()
