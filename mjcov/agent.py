@@ -49,6 +49,12 @@ class TD3Config:
     noise_correlation: float = 0.0
     """Step-to-step correlation rho of the exploration noise (AR(1), the same std; see
     mjcov.noise); 0: independent noise (Fujimoto's); 0.9: swings of about 10 steps (1 s)."""
+    stuck_steps: int = 0
+    """While collecting: after this many steps in a row without new coverage, one uniform
+    random action is held for burst_steps steps (mjcov.noise.StuckBursts); the burst's
+    steps count towards the next. 0: off."""
+    burst_steps: int = 10
+    """How many steps a stuck burst holds its random action."""
     n_step: int = 1
     """Rewards summed per stored transition (n-step returns; the bootstrap is discounted by
     gamma ** n); 1: Fujimoto's one-step targets. A stop and resume drops the at most n-1
@@ -80,6 +86,8 @@ class TD3Config:
         check_range("exploration_noise", self.exploration_noise, 0.0, 10.0)
         check_range("noise_correlation", self.noise_correlation, 0.0, 0.999)
         check_range("n_step", self.n_step, 1, 100, integer=True)
+        check_range("stuck_steps", self.stuck_steps, 0, 10**6, integer=True)
+        check_range("burst_steps", self.burst_steps, 1, 10**6, integer=True)
         check_range("actor_init_scale", self.actor_init_scale, 0.0, 10.0)
         check_range("preact_penalty", self.preact_penalty, 0.0, 1e3)
         if self.obs_matmul not in ("auto", "float32", "bfloat16"):

@@ -40,3 +40,38 @@ class ExplorationNoise:
         else:
             self.state = self.rho * self.state + self._scale * self.rng.standard_normal(self.dim)
         return self.state
+
+
+class StuckBursts:
+    """Random pushes for a stuck robot: after ``after`` steps in a row without progress,
+    one uniform random action held for ``length`` steps.
+
+    White or correlated noise around a saturated action (pressed into a box) never
+    reverses; a held random action often does, and the replay then holds what backing off
+    is worth. ``after`` = 0 turns it off (no random draws at all). Collection only: the
+    evaluated policy is the actor's own.
+    """
+
+    def __init__(self, dim: int, after: int, length: int, rng: np.random.Generator) -> None:
+        self.dim, self.after, self.length, self.rng = dim, after, length, rng
+        self.held = np.zeros(dim)
+        self.reset()
+
+    def reset(self) -> None:
+        """A new episode: no stall counted, no burst under way."""
+        self.stalled, self.left = 0, 0
+
+    def observe(self, progressed: bool) -> None:
+        """Record whether the last step made progress (e.g. covered new floor)."""
+        self.stalled = 0 if progressed else self.stalled + 1
+
+    def __call__(self) -> np.ndarray | None:
+        """The burst's action for this step, or None to let the policy act."""
+        if self.left:
+            self.left -= 1
+            return self.held
+        if self.after and self.stalled >= self.after:
+            self.held = self.rng.uniform(-1.0, 1.0, self.dim)
+            self.left, self.stalled = self.length - 1, 0
+            return self.held
+        return None

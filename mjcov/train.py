@@ -24,7 +24,7 @@ import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
 from mjcov.config import EnvConfig, check_range
-from mjcov.noise import ExplorationNoise
+from mjcov.noise import ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, make_env,
                              ThreadTuner, obs_layout, progress_bar, rank, resolve_device,
@@ -142,6 +142,7 @@ class Trainer:
         self.seed_rng = np.random.default_rng([cfg.seed, 1])
         self.noise = ExplorationNoise(self.act_dim, td3.exploration_noise,
                                       td3.noise_correlation, self.rng)
+        self.bursts = StuckBursts(self.act_dim, td3.stuck_steps, td3.burst_steps, self.rng)
         self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
         self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device)
         self.opts = make_optimisers(self.nets, td3)
@@ -211,7 +212,12 @@ class Trainer:
     def _reset(self) -> np.ndarray:
         seed = int(self.seed_rng.integers(*TRAIN_SEEDS, dtype=np.uint64))
         self.noise.reset()
-        obs, _ = self.env.reset(seed=seed)
+        self.bursts.reset()
+        obs, info = self.env.reset(seed=seed)
+        if self.bursts.after and "coverage" not in info:
+            raise ValueError(f"stuck_steps={self.td3.stuck_steps} needs an env whose info "
+                             f"holds 'coverage' (as MjCoverage-v0's does); use 0 with this env")
+        self.coverage = info.get("coverage", 0.0)
         return obs
 
     def _learning(self) -> bool:
@@ -229,10 +235,16 @@ class Trainer:
         """One env step: random before learning_starts, then actor + exploration noise."""
         if self.step < self.cfg.learning_starts:
             action = self.rng.uniform(-1.0, 1.0, self.act_dim)
+        elif (burst := self.bursts()) is not None:
+            action = burst
         else:
             action = np.clip(self.act(obs) + self.noise(), -1.0, 1.0)
         action = action.astype(np.float32)
-        next_obs, reward, terminated, truncated, _ = self.env.step(self.scaler.to_env(action))
+        next_obs, reward, terminated, truncated, info = self.env.step(self.scaler.to_env(action))
+        if self.bursts.after:
+            coverage = info["coverage"]  # there since the reset (checked)
+            self.bursts.observe(coverage > self.coverage)
+            self.coverage = coverage
         self.writer.add(obs, action, float(reward), next_obs, bool(terminated), bool(truncated))
         self.step += 1
         if terminated or truncated:

@@ -8,6 +8,7 @@ Medians over --reps repetitions; prints a table and JSON.
 
     python scripts/bench_env.py            # full run, about 2 minutes on 2 cores
     python scripts/bench_env.py --quick    # smoke run
+    python scripts/bench_env.py --vector-only --steps 4000   # the vector env alone
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def time_vector(num_envs: int, steps: int, seed: int, warmup: int = 50) -> dict[
         venv.step(a)
     vec = n * num_envs / (time.perf_counter() - t)
     venv.close()
-    return {"single_sps": one, "vector_sps": vec}
+    return {"single_sps": one, "vector_sps": vec, "vector_over_single": vec / one}
 
 
 def median_of(fn, reps: int, *args) -> dict[str, float]:
@@ -100,8 +101,17 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1000, help="env steps per repetition")
     p.add_argument("--num-envs", type=int, default=8, help="worlds in the vector env")
     p.add_argument("--quick", action="store_true", help="3 reps of 200 steps")
+    p.add_argument("--vector-only", action="store_true",
+                   help="only the vector env against one env (no per-grid table)")
     a = p.parse_args()
     reps, steps = (3, 200) if a.quick else (a.reps, a.steps)
+    if a.vector_only:
+        vec = median_of(time_vector, reps, a.num_envs, steps)
+        print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
+              f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
+        print(json.dumps({"machine": platform.processor() or platform.machine(), "reps": reps,
+                          "steps": steps, "num_envs": a.num_envs, **vec}))
+        return
     rows = []
     for obstacles in ("equal", "default"):
         for g in (40, 100, 500):
@@ -114,8 +124,7 @@ def main() -> None:
                          "reset_s": r["reset_s"]})
     vec = median_of(time_vector, reps, a.num_envs, steps)
     equal = {r["grid_size"]: r["env_steps_per_s"] for r in rows if r["obstacles"] == "equal"}
-    summary = {"ratio_500_over_40_equal_obstacles": equal[500] / equal[40],
-               "vector_over_single": vec["vector_sps"] / vec["single_sps"], **vec,
+    summary = {"ratio_500_over_40_equal_obstacles": equal[500] / equal[40], **vec,
                "num_envs": a.num_envs}
     print(f"{'grid':>5} {'obstacles':>10} {'n':>4} {'steps/s':>9} {'env us':>8} "
           f"{'raw us':>8} {'ratio':>6} {'reset s':>8}")
@@ -125,7 +134,7 @@ def main() -> None:
               f"{r['ratio']:>6.3f} {r['reset_s']:>8.3f}")
     print(f"steps/s at 500 / at 40 (equal obstacles): {summary['ratio_500_over_40_equal_obstacles']:.3f}")
     print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
-          f"{vec['single_sps']:.0f}: {summary['vector_over_single']:.2f}x")
+          f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
     print(json.dumps({"machine": platform.processor() or platform.machine(),
                       "reps": reps, "steps": steps, "rows": rows, "summary": summary}))
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjcov.noise import ExplorationNoise
+from mjcov.noise import ExplorationNoise, StuckBursts
 
 
 def test_zero_correlation_draws_what_fujimoto_s_gaussian_draws() -> None:
@@ -38,3 +38,30 @@ def test_the_recursion_by_hand() -> None:
 def test_bad_correlation_is_refused(rho: float) -> None:
     with pytest.raises(ValueError, match=f"rho={rho}"):
         ExplorationNoise(2, 0.1, rho, np.random.default_rng(0))
+
+
+def test_stuck_bursts_hold_one_random_action_after_a_stall() -> None:
+    bursts, ref = StuckBursts(2, 3, 2, np.random.default_rng(5)), np.random.default_rng(5)
+    for progressed in (False, False, True, False, False):  # progress resets the count
+        bursts.observe(progressed)
+        assert bursts() is None
+    bursts.observe(False)  # the third step in a row without progress
+    first = bursts()
+    np.testing.assert_array_equal(first, ref.uniform(-1.0, 1.0, 2))
+    bursts.observe(False)
+    np.testing.assert_array_equal(bursts(), first)  # held for length = 2 steps
+    bursts.observe(False)
+    assert bursts() is None  # the count started again at the burst
+    bursts.reset()
+    for _ in range(2):
+        bursts.observe(False)
+        assert bursts() is None
+
+
+def test_stuck_bursts_off_never_draw() -> None:
+    rng = np.random.default_rng(1)
+    bursts, state = StuckBursts(2, 0, 10, rng), rng.bit_generator.state
+    for _ in range(50):
+        bursts.observe(False)
+        assert bursts() is None
+    assert rng.bit_generator.state == state

@@ -130,6 +130,35 @@ def test_n_step_transitions_stay_within_their_episode(tmp_path: Path) -> None:
     np.testing.assert_array_equal(buf.terminated[:n], ends.astype(np.float32))
 
 
+class Stuck(Recorder):
+    """A Recorder whose info reports coverage that grows only in the first two steps."""
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        obs, _ = super().reset(seed=seed)
+        return obs, {"coverage": 0.0}
+
+    def step(self, action: np.ndarray):
+        obs, reward, _, _, _ = super().step(action)
+        return obs, reward, False, self.t >= 30, {"coverage": min(self.t, 2) / 10}
+
+
+def test_stuck_bursts_replace_the_policy_when_coverage_stalls(tmp_path: Path) -> None:
+    Recorder.log.clear()
+    cfg = TrainConfig(total_steps=30, learning_starts=0, eval_every=30, eval_episodes=1,
+                      eval_max_steps=2, buffer_size=100, out=str(tmp_path), **QUIET)
+    td3 = TD3Config(hidden_sizes=(64, 64), exploration_noise=0.0, stuck_steps=5, burst_steps=4)
+    trainer = Trainer(cfg, td3, EnvConfig(), env_fn=Stuck, log=lambda s: None)
+    trainer.run()
+    acts = trainer.replay.action[:30, 0]
+    # no progress after the second step: the 5th stalled step starts a burst (action 7),
+    # held 4 steps; the burst's own steps count, so every 5 steps a new one (12, 17, ...)
+    held = [i for i in range(1, 30) if acts[i] == acts[i - 1]]
+    assert held == [8, 9, 10, 13, 14, 15, 18, 19, 20, 23, 24, 25, 28, 29], held
+    assert len({acts[7], acts[12], acts[17], acts[22], acts[27]}) == 5  # new each time
+    with pytest.raises(ValueError, match="stuck_steps=5 needs an env whose info"):
+        Trainer(cfg, td3, EnvConfig(), env_fn=Recorder, log=lambda s: None).run()
+
+
 @pytest.mark.parametrize("utd", [0.25, 1.0, 2.0])
 def test_utd_ratio_sets_the_number_of_updates(tmp_path: Path, utd: float) -> None:
     cfg = TrainConfig(total_steps=60, learning_starts=20, utd_ratio=utd, eval_every=60,
