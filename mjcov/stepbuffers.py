@@ -40,7 +40,11 @@ class InfoSchema:
 
 
 class StepBuffers:
-    """Per-world rows of actions, step results and info columns for ``num`` worlds."""
+    """Per-world rows of actions, step results and info columns for ``num`` worlds.
+
+    Scalar info values of one dtype share one (keys, num) block, so that a batch of
+    infos is a handful of copies, each key a row of one (Gymnasium wants a fresh array
+    per key; a row of a fresh copy is one)."""
 
     def __init__(self, num: int, obs_dim: int, schema: InfoSchema,
                  allocate: Allocate | None = None, raws: dict[str, Any] | None = None) -> None:
@@ -50,8 +54,17 @@ class StepBuffers:
         shapes = {"actions": ((num, 2), np.float64), "obs": ((num, obs_dim), np.float32),
                   "reward": ((num,), np.float64), "terminated": ((num,), np.bool_),
                   "truncated": ((num,), np.bool_),
-                  "present": ((num, len(schema.keys)), np.bool_)}
-        shapes |= {f"info:{k}": ((num, *shape), dtype) for k, dtype, shape in schema.fields}
+                  "present": ((len(schema.keys), num), np.bool_)}
+        place = []  # each key's (array name, row in it, or None for an array of its own)
+        for key, dtype, shape in schema.fields:
+            if shape:
+                shapes[f"info:{key}"] = ((num, *shape), dtype)
+                place.append((f"info:{key}", None))
+            else:
+                name = f"info:{dtype.str}"
+                count = shapes[name][0][0] if name in shapes else 0
+                shapes[name] = ((count + 1, num), dtype)
+                place.append((name, count))
         if raws is None:
             alloc = allocate or bytearray
             raws = {name: alloc(max(1, int(np.prod(shape)) * np.dtype(dtype).itemsize))
@@ -60,7 +73,10 @@ class StepBuffers:
         self.arrays = {name: np.frombuffer(raws[name], dtype=dtype,
                                            count=int(np.prod(shape))).reshape(shape)
                        for name, (shape, dtype) in shapes.items()}
-        self.columns = [self.arrays[f"info:{k}"] for k in schema.keys]
+        self._names = list(enumerate(zip(schema.keys, [f"_{k}" for k in schema.keys], place)))
+        self._info_arrays = sorted({name for name, _ in place})
+        self.columns = [self.arrays[name] if row is None else self.arrays[name][row]
+                        for name, row in place]
 
     def rows(self, start: int, stop: int) -> "Rows":
         """A writer for the worlds ``start`` to ``stop - 1``."""
@@ -68,12 +84,14 @@ class StepBuffers:
 
     def batched_infos(self) -> dict[str, Any]:
         """The infos as Gymnasium batches them: ``key`` and its mask ``_key`` (copies)."""
+        copies = {name: self.arrays[name].copy() for name in self._info_arrays}
+        present = self.arrays["present"].copy()
+        seen = present.any(axis=1)
         out: dict[str, Any] = {}
-        present = self.arrays["present"]
-        for j, (key, column) in enumerate(zip(self.schema.keys, self.columns)):
-            mask = present[:, j]
-            if mask.any():
-                out[key], out[f"_{key}"] = column.copy(), mask.copy()
+        for j, (key, mask_key, (name, row)) in self._names:
+            if seen[j]:
+                out[key] = copies[name] if row is None else copies[name][row]
+                out[mask_key] = present[j]
         return out
 
 
@@ -82,7 +100,9 @@ class Rows:
 
     def __init__(self, buffers: StepBuffers, start: int, stop: int) -> None:
         self.buffers, self.start = buffers, start
-        self.arrays = {name: a[start:stop] for name, a in buffers.arrays.items()}
+        self.arrays = {name: buffers.arrays[name][start:stop]
+                       for name in ("actions", "obs", "reward", "terminated", "truncated")}
+        self.arrays["present"] = buffers.arrays["present"][:, start:stop]  # (keys, worlds)
         self.columns = [c[start:stop] for c in buffers.columns]
         self._full = np.ones(len(buffers.schema.keys), dtype=bool)
 
@@ -98,7 +118,7 @@ class Rows:
             obs, reward, terminated, truncated)
         schema, columns = self.buffers.schema, self.columns
         if tuple(info) == schema.keys:  # the common case: a step's info, every key in order
-            a["present"][i] = self._full
+            a["present"][:, i] = self._full
             for column, value in zip(columns, info.values()):
                 column[i] = value
             return
@@ -112,4 +132,4 @@ class Rows:
             columns[j][i], present[j] = value, True
         for j in np.flatnonzero(~present):
             columns[j][i] = 0  # as Gymnasium's batching leaves a missing key
-        a["present"][i] = present
+        a["present"][:, i] = present
