@@ -8,7 +8,7 @@ Medians over --reps repetitions; prints a table and JSON.
 
     python scripts/bench_env.py            # full run, about 2 minutes on 2 cores
     python scripts/bench_env.py --quick    # smoke run
-    python scripts/bench_env.py --vector-only --steps 4000   # the vector env alone
+    python scripts/bench_env.py --vector-only   # the vector env against one env only
 """
 
 from __future__ import annotations
@@ -101,16 +101,20 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1000, help="env steps per repetition")
     p.add_argument("--num-envs", type=int, default=8, help="worlds in the vector env")
     p.add_argument("--quick", action="store_true", help="3 reps of 200 steps")
+    p.add_argument("--vector-steps", type=int, default=4000,
+                   help="env steps of one env per repetition of the vector comparison (the "
+                        "vector env steps twice as many, over its worlds)")
     p.add_argument("--vector-only", action="store_true",
                    help="only the vector env against one env (no per-grid table)")
     a = p.parse_args()
     reps, steps = (3, 200) if a.quick else (a.reps, a.steps)
+    vsteps = 400 if a.quick else a.vector_steps
     if a.vector_only:
-        vec = median_of(time_vector, reps, a.num_envs, steps)
+        vec = median_of(time_vector, reps, a.num_envs, vsteps)
         print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
               f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
         print(json.dumps({"machine": platform.processor() or platform.machine(), "reps": reps,
-                          "steps": steps, "num_envs": a.num_envs, **vec}))
+                          "vector_steps": vsteps, "num_envs": a.num_envs, **vec}))
         return
     rows = []
     for obstacles in ("equal", "default"):
@@ -122,7 +126,7 @@ def main() -> None:
                          "env_steps_per_s": 1e6 / r["env_us"], "env_us": r["env_us"],
                          "raw_us": r["raw_us"], "ratio": r["env_us"] / r["raw_us"],
                          "reset_s": r["reset_s"]})
-    vec = median_of(time_vector, reps, a.num_envs, steps)
+    vec = median_of(time_vector, reps, a.num_envs, vsteps)
     equal = {r["grid_size"]: r["env_steps_per_s"] for r in rows if r["obstacles"] == "equal"}
     summary = {"ratio_500_over_40_equal_obstacles": equal[500] / equal[40], **vec,
                "num_envs": a.num_envs}
