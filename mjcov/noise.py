@@ -10,6 +10,7 @@ enough to turn or reverse, with the same stationary std.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -75,3 +76,36 @@ class StuckBursts:
             self.left, self.stalled = self.length - 1, 0
             return self.held
         return None
+
+
+class Exploration:
+    """How the collecting policy departs from the actor: stuck bursts, else the actor's
+    action plus exploration noise, clipped to [-1, 1]. Progress is new coverage, read
+    from the env's ``info["coverage"]`` (needed only when bursts are on)."""
+
+    def __init__(self, noise: ExplorationNoise, bursts: StuckBursts) -> None:
+        self.noise, self.bursts = noise, bursts
+        self.coverage = 0.0
+
+    def reset(self, info: dict) -> None:
+        """A new episode, with the info of its reset."""
+        if self.bursts.after and "coverage" not in info:
+            raise ValueError(f"stuck_steps={self.bursts.after} needs an env whose info holds "
+                             f"'coverage' (as MjCoverage-v0's does); use 0 with this env")
+        self.noise.reset()
+        self.bursts.reset()
+        self.coverage = info.get("coverage", 0.0)
+
+    def __call__(self, act: Callable[[], np.ndarray]) -> np.ndarray:
+        """This step's action; ``act()`` (the actor's) is called only when it is used."""
+        burst = self.bursts()
+        if burst is not None:
+            return burst
+        return np.clip(act() + self.noise(), -1.0, 1.0)
+
+    def observe(self, info: dict) -> None:
+        """After the step: did it cover new floor?"""
+        if self.bursts.after:
+            coverage = info["coverage"]
+            self.bursts.observe(coverage > self.coverage)
+            self.coverage = coverage

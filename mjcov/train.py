@@ -24,7 +24,7 @@ import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
 from mjcov.config import EnvConfig, check_range
-from mjcov.noise import ExplorationNoise, StuckBursts
+from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, make_env,
                              ThreadTuner, obs_layout, progress_bar, rank, resolve_device,
@@ -140,9 +140,10 @@ class Trainer:
         random.seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.seed_rng = np.random.default_rng([cfg.seed, 1])
-        self.noise = ExplorationNoise(self.act_dim, td3.exploration_noise,
-                                      td3.noise_correlation, self.rng)
-        self.bursts = StuckBursts(self.act_dim, td3.stuck_steps, td3.burst_steps, self.rng)
+        self.explore = Exploration(
+            ExplorationNoise(self.act_dim, td3.exploration_noise, td3.noise_correlation,
+                             self.rng),
+            StuckBursts(self.act_dim, td3.stuck_steps, td3.burst_steps, self.rng))
         self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
         self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device)
         self.opts = make_optimisers(self.nets, td3)
@@ -211,13 +212,8 @@ class Trainer:
 
     def _reset(self) -> np.ndarray:
         seed = int(self.seed_rng.integers(*TRAIN_SEEDS, dtype=np.uint64))
-        self.noise.reset()
-        self.bursts.reset()
         obs, info = self.env.reset(seed=seed)
-        if self.bursts.after and "coverage" not in info:
-            raise ValueError(f"stuck_steps={self.td3.stuck_steps} needs an env whose info "
-                             f"holds 'coverage' (as MjCoverage-v0's does); use 0 with this env")
-        self.coverage = info.get("coverage", 0.0)
+        self.explore.reset(info)
         return obs
 
     def _learning(self) -> bool:
@@ -232,19 +228,14 @@ class Trainer:
         return int(since * self.cfg.utd_ratio) + 1
 
     def _collect(self, obs: np.ndarray) -> np.ndarray:
-        """One env step: random before learning_starts, then actor + exploration noise."""
+        """One env step: random before learning_starts, then the actor explored around."""
         if self.step < self.cfg.learning_starts:
             action = self.rng.uniform(-1.0, 1.0, self.act_dim)
-        elif (burst := self.bursts()) is not None:
-            action = burst
         else:
-            action = np.clip(self.act(obs) + self.noise(), -1.0, 1.0)
+            action = self.explore(lambda: self.act(obs))
         action = action.astype(np.float32)
         next_obs, reward, terminated, truncated, info = self.env.step(self.scaler.to_env(action))
-        if self.bursts.after:
-            coverage = info["coverage"]  # there since the reset (checked)
-            self.bursts.observe(coverage > self.coverage)
-            self.coverage = coverage
+        self.explore.observe(info)
         self.writer.add(obs, action, float(reward), next_obs, bool(terminated), bool(truncated))
         self.step += 1
         if terminated or truncated:
