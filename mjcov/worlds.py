@@ -109,7 +109,7 @@ def _wait(sem, alive: Callable[[], bool], timeout: float) -> bool:
 
 
 def _serve(conn, parent_ends: list, link: dict[str, Any], raws: dict[str, Any],
-           rows: tuple[int, int], shape: tuple[int, int, InfoSchema],
+           rows: tuple[int, int], spec: tuple[int, int, InfoSchema],
            kwargs: dict[str, Any]) -> None:
     """A worker process: runs its Worlds until 'close' or until its parent is gone.
 
@@ -129,7 +129,7 @@ def _serve(conn, parent_ends: list, link: dict[str, Any], raws: dict[str, Any],
         done.release()
 
     try:
-        buffers = StepBuffers(shape[0], shape[1], shape[2], raws=raws)
+        buffers = StepBuffers(*spec, raws=raws)
         worlds = Worlds(rows[1] - rows[0], 1, kwargs, buffers.rows(*rows))
     except BaseException as exc:  # reported to the parent, which raises it
         reply(_ERROR, RuntimeError(f"{type(exc).__name__}: {exc}"))
@@ -190,9 +190,9 @@ class Remote:
         self.codes = np.frombuffer(self.link["codes"], dtype=np.int32)
         self.conn, child = ctx.Pipe()
         ends = [self.conn, *(r.conn for r in others)]
-        shape = (buffers.num, buffers.obs_dim, buffers.schema)
+        spec = (buffers.num, buffers.obs_dim, buffers.schema)
         self.proc = ctx.Process(target=_serve, daemon=True, name="mjcov-vector-worker",
-                                args=(child, ends, self.link, buffers.raws, rows, shape, kwargs))
+                                args=(child, ends, self.link, buffers.raws, rows, spec, kwargs))
         self.proc.start()
         child.close()
         self.receive()
