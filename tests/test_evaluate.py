@@ -131,3 +131,14 @@ def test_runs_of_one_label_get_an_interval_over_runs_not_maps():
     assert "| td3 | 3 (2/2/2) | 20.0, 30.0, 50.0 / 33.3 ± 37.9 |" in md
     assert "random" not in md  # one checkpoint: no across-runs row
     assert runs_markdown([dict(base)]) == ""
+
+
+@pytest.mark.parametrize("module", ["mjcov.cli.train", "mjcov.cli.eval", "mjcov.cli.render"])
+def test_cli_help_states_each_default_once(module, capsys):
+    import importlib
+
+    with pytest.raises(SystemExit):
+        importlib.import_module(module).main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--seed" in text or "--policy" in text or "--checkpoint" in text
+    assert ") (default:" not in text  # a formatter adding its own default to ours

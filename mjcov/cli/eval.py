@@ -14,8 +14,7 @@ PROG = "mjcov-eval"
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=PROG, description="Evaluate coverage policies on held-out maps (the paper's "
-        "Table 1 and more). Repeat --policy and --grid-size to compare several.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        "Table 1 and more). Repeat --policy and --grid-size to compare several.")
     from mjcov.evaluate import EvalConfig
 
     add_config_args(p, EvalConfig, "evaluation")
