@@ -144,6 +144,8 @@ class Trainer:
             ExplorationNoise(self.act_dim, td3.exploration_noise, td3.noise_correlation,
                              self.rng),
             StuckBursts(self.act_dim, td3.stuck_steps, td3.burst_steps, self.rng))
+        if td3.stuck_steps:  # does the env report coverage? (a bad setting fails here)
+            self.explore.reset(self.env.reset(seed=0)[1])
         self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
         self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device)
         self.opts = make_optimisers(self.nets, td3)

@@ -156,7 +156,7 @@ def test_stuck_bursts_replace_the_policy_when_coverage_stalls(tmp_path: Path) ->
     assert held == [8, 9, 10, 13, 14, 15, 18, 19, 20, 23, 24, 25, 28, 29], held
     assert len({acts[7], acts[12], acts[17], acts[22], acts[27]}) == 5  # new each time
     with pytest.raises(ValueError, match="stuck_steps=5 needs an env whose info"):
-        Trainer(cfg, td3, EnvConfig(), env_fn=Recorder, log=lambda s: None).run()
+        Trainer(cfg, td3, EnvConfig(), env_fn=Recorder, log=lambda s: None)  # at construction
 
 
 @pytest.mark.parametrize("utd", [0.25, 1.0, 2.0])
