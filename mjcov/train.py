@@ -34,6 +34,8 @@ LATEST = "latest.pt"
 """The newest checkpoint of a run (written at each evaluation and at exit)."""
 BEST = "best.pt"
 """The checkpoint with the best evaluation: highest mean coverage, then shortest path."""
+CHECKPOINTS = "checkpoints"
+"""Folder of the run that keeps every evaluation's checkpoint (with keep_checkpoints)."""
 REPLAY_FILE = "replay.npz"
 """The replay buffer, saved beside latest.pt at exit when save_replay is on."""
 TRAIN_SEEDS = (2**31, 2**63)
@@ -67,6 +69,9 @@ class TrainConfig:
     """Cap on the steps of one evaluation episode; None: the env's own time limit."""
     buffer_size: int = 200_000
     """Replay capacity in transitions (float32 obs and next_obs: ~16.6 KB each at 2070 dims)."""
+    keep_checkpoints: bool = False
+    """Also keep each evaluation's checkpoint as checkpoints/step-<N>.pt (29 MB each at the
+    default sizes), e.g. to pick one on validation maps with mjcov-eval afterwards."""
     save_replay: bool = True
     """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
     resume: str | None = field(default=None, metadata={"metavar": "CHECKPOINT"})
@@ -271,6 +276,9 @@ class Trainer:
             self.best = {"step": self.step, **metrics}
             self._save(self.run_dir / BEST, with_replay=False)
         self._save(self.run_dir / LATEST, with_replay=False)
+        if self.cfg.keep_checkpoints:
+            (self.run_dir / CHECKPOINTS).mkdir(exist_ok=True)
+            self._save(self.run_dir / CHECKPOINTS / f"step-{self.step}.pt", with_replay=False)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
 
     # ----- checkpoints ----------------------------------------------------------------

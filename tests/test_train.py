@@ -130,6 +130,20 @@ def test_n_step_transitions_stay_within_their_episode(tmp_path: Path) -> None:
     np.testing.assert_array_equal(buf.terminated[:n], ends.astype(np.float32))
 
 
+def test_keep_checkpoints_keeps_every_evaluation(tmp_path: Path) -> None:
+    cfg = TrainConfig(total_steps=30, learning_starts=10, eval_every=10, eval_episodes=1,
+                      eval_max_steps=2, buffer_size=100, out=str(tmp_path),
+                      keep_checkpoints=True, **QUIET)
+    Trainer(cfg, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None).run()
+    kept = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
+    assert kept == ["step-10.pt", "step-20.pt", "step-30.pt"]
+    assert checkpoint.load(tmp_path / "checkpoints" / "step-20.pt")["counters"]["step"] == 20
+    default = TrainConfig(total_steps=10, learning_starts=5, eval_every=10, eval_episodes=1,
+                          eval_max_steps=2, buffer_size=100, out=str(tmp_path / "d"), **QUIET)
+    Trainer(default, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None).run()
+    assert not (tmp_path / "d" / "checkpoints").exists()
+
+
 class Stuck(Recorder):
     """A Recorder whose info reports coverage that grows only in the first two steps."""
 
