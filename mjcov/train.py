@@ -12,9 +12,8 @@ import dataclasses
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -23,9 +22,10 @@ import torch
 import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
-from mjcov.config import EnvConfig, check_range
+from mjcov.config import EnvConfig
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
+from mjcov.runconfig import TrainConfig, TrainResult
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, make_env,
                              ThreadTuner, obs_layout, progress_bar, rank, resolve_device,
                              resolve_threads, rng_states, set_rng_states)
@@ -42,79 +42,6 @@ TRAIN_SEEDS = (2**31, 2**63)
 """Training episodes reset with seeds drawn from [low, high)."""
 NETS = ("actor", "critic", "actor_target", "critic_target")
 OPTS = ("actor", "critic")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """How long and how to train, evaluate and checkpoint."""
-
-    total_steps: int = 200_000
-    """Env steps to train for (counted across resumes)."""
-    seed: int = 0
-    """Seed of the networks' init, exploration, replay sampling and training-map seeds."""
-    out: str | None = field(default=None, metadata={"metavar": "DIR"})
-    """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder)."""
-    env_id: str = mjcov.ENV_ID
-    """Gymnasium id of the env; the environment options apply to MjCoverage-v0 only."""
-    learning_starts: int = 25_000
-    """Env steps of uniformly random actions before the first update (Fujimoto's 25k)."""
-    utd_ratio: float = 1.0
-    """Gradient updates per env step after learning_starts (the update-to-data ratio; 1 is
-    Fujimoto's; 0.25: one update every 4 env steps, ~4x the env steps per second on CPU)."""
-    eval_every: int = 10_000
-    """Evaluate (and write latest.pt, metrics.csv, curves.png) every this many env steps."""
-    eval_episodes: int = 5
-    """Episodes per evaluation, on the held-out seeds 10_000 + i."""
-    eval_max_steps: int | None = None
-    """Cap on the steps of one evaluation episode; None: the env's own time limit."""
-    buffer_size: int = 200_000
-    """Replay capacity in transitions (float32 obs and next_obs: ~16.6 KB each at 2070 dims)."""
-    keep_checkpoints: bool = False
-    """Also keep each evaluation's checkpoint as checkpoints/step-<N>.pt (29 MB each at the
-    default sizes), e.g. to pick one on validation maps with mjcov-eval afterwards."""
-    save_replay: bool = True
-    """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
-    resume: str | None = field(default=None, metadata={"metavar": "CHECKPOINT"})
-    """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay)."""
-    device: Literal["auto", "cpu", "cuda"] = "auto"
-    """Where the networks run; auto: cuda when available."""
-    num_threads: int = 0
-    """Torch CPU threads; 0: auto, the faster of 1 and all cores, re-measured as the run goes
-    (2 threads: ~1.5x faster on an idle 2-core machine, up to 20x slower on a busy one)."""
-    progress: bool = True
-    """Show a progress bar (steps/s, latest eval coverage and path length, time left)."""
-
-    def __post_init__(self) -> None:
-        check_range("total_steps", self.total_steps, 1, 10**12, integer=True)
-        check_range("seed", self.seed, 0, 2**63 - 1, integer=True)
-        check_range("learning_starts", self.learning_starts, 0, 10**12, integer=True)
-        check_range("utd_ratio", self.utd_ratio, 0.01, 64.0)
-        check_range("eval_every", self.eval_every, 1, 10**12, integer=True)
-        check_range("eval_episodes", self.eval_episodes, 1, 10_000, integer=True)
-        if self.eval_max_steps is not None:
-            check_range("eval_max_steps", self.eval_max_steps, 1, 10**9, integer=True)
-        check_range("buffer_size", self.buffer_size, 1, 10**12, integer=True)
-        check_range("num_threads", self.num_threads, 0, 1024, integer=True)
-        if self.device not in ("auto", "cpu", "cuda"):
-            raise ValueError(f"device={self.device!r} must be one of: auto, cpu, cuda")
-
-
-@dataclass
-class TrainResult:
-    """What a finished (or interrupted) run did."""
-
-    run_dir: Path
-    step: int
-    interrupted: str | None
-    """The signal's name (SIGINT, SIGTERM) when stopped early, else None."""
-    latest: Path
-    best_metrics: dict[str, float] | None
-    learn_steps: int = 0
-    """Env steps taken with updates in this process (after learning starts)."""
-    learn_seconds: float = 0.0
-    """Wall time of those steps, evaluations excluded."""
-    learn_cpu_seconds: float = 0.0
-    """CPU time of this process over those steps (all its threads)."""
 
 
 class Trainer:

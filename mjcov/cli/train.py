@@ -16,7 +16,7 @@ def make_parser() -> argparse.ArgumentParser:
     """Options of TrainConfig, TD3Config and EnvConfig, with their docstrings as help."""
     from mjcov.agent import TD3Config
     from mjcov.config import EnvConfig
-    from mjcov.train import TrainConfig
+    from mjcov.runconfig import TrainConfig
 
     parser = argparse.ArgumentParser(
         prog=PROG, description="Train a TD3 (or DDPG) coverage policy. Writes config.json, "
