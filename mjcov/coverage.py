@@ -54,6 +54,7 @@ class CoverageGrid:
         self.covered_reachable = 0
         self._under: set[int] = set()
         self._open = np.flatnonzero(reachable.ravel())  # reachable, maybe not covered yet
+        self._open_xy: np.ndarray | None = None  # their centres in cells, on first use
 
     def mark(self, cells: list[int]) -> list[int]:
         """Record the footprint ``cells`` of this step; return the cells covered for the first time."""
@@ -85,13 +86,14 @@ class CoverageGrid:
         (0 when none is left), straight-line, in the units of ``cell``.
 
         Costs O(uncovered reachable cells): for reward shaping, not the default step."""
+        if self._open_xy is None:
+            self._open_xy = np.stack(np.divmod(self._open, self.n)) + 0.5
         keep = ~self.covered[self._open]
         if not keep.all():
-            self._open = self._open[keep]
+            self._open, self._open_xy = self._open[keep], self._open_xy[:, keep]
         if self._open.size == 0:
             return 0.0
-        ix, iy = np.divmod(self._open, self.n)
-        d2 = (ix + 0.5 - x / cell) ** 2 + (iy + 0.5 - y / cell) ** 2
+        d2 = (self._open_xy[0] - x / cell) ** 2 + (self._open_xy[1] - y / cell) ** 2
         return float(np.sqrt(d2.min())) * cell
 
     def covered_grid(self) -> np.ndarray:

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from mjcov.evaluate import spec_of
+from mjcov.evaluate import is_network, spec_of
 
 RESULTS_MD = "results.md"
 COVERAGE_PLOT = "coverage_vs_length.png"
@@ -49,7 +49,7 @@ def row_name(rec: dict[str, Any], records: list[dict[str, Any]]) -> str:
     checkpoints share a label, the label and the checkpoint ("td3 (run-a/best.pt)")."""
     spec = spec_of(rec)
     shared = {spec_of(r) for r in records if r["policy"] == rec["policy"]}
-    if len(shared) < 2 or ":" not in spec:
+    if len(shared) < 2 or not is_network(spec):
         return rec["policy"]
     path = Path(spec.split(":", 1)[1])
     return f"{rec['policy']} ({path.parent.name}/{path.name})"

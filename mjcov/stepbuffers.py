@@ -99,7 +99,7 @@ class Rows:
     """Writes the step results of some consecutive worlds into their rows."""
 
     def __init__(self, buffers: StepBuffers, start: int, stop: int) -> None:
-        self.buffers, self.start = buffers, start
+        self.buffers = buffers
         self.arrays = {name: buffers.arrays[name][start:stop]
                        for name in ("actions", "obs", "reward", "terminated", "truncated")}
         self.arrays["present"] = buffers.arrays["present"][:, start:stop]  # (keys, worlds)

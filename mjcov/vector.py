@@ -81,7 +81,7 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
         threads = 1 if procs > 1 else min(num_envs, usable_cpus())
         self.local = Worlds(sizes[0], threads, kwargs, self.buffers.rows(0, sizes[0]))
         self.remotes: list[Remote] = []
-        self.sizes = sizes
+        self._bounds = bounds
         try:
             for a, b in zip(bounds[1:-1], bounds[2:]):
                 self.remotes.append(Remote(self.buffers, (a, b), kwargs, ctx, tuple(self.remotes)))
@@ -139,8 +139,9 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
                 raise a
 
     def _split(self, items) -> list:
-        bounds = np.cumsum([0] + self.sizes)
-        return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+        """``items`` cut into each process's share of the worlds."""
+        b = self._bounds
+        return [items[lo:hi] for lo, hi in zip(b[:-1], b[1:])]
 
     def render(self):
         for remote in self.remotes:

@@ -56,17 +56,14 @@ class Worlds:
         ended = np.flatnonzero(self.done).tolist()
         live = np.flatnonzero(~self.done).tolist()
         if self.physics is None:
-            for i in live:
-                obs, reward, term, trunc, info = self.envs[i].step(actions[i])
-                rows.write(i, obs, reward, term, trunc, info)
-                self.done[i] = term or trunc
+            results = ((i, self.envs[i].step(actions[i])) for i in live)
         else:
             controls = {i: self.envs[i].begin_step(actions[i]) for i in live}
             unstable = self.physics.step(controls) if controls else {}
-            for i in live:
-                obs, reward, term, trunc, info = self.envs[i].finish_step(unstable[i])
-                rows.write(i, obs, reward, term, trunc, info)
-                self.done[i] = term or trunc
+            results = ((i, self.envs[i].finish_step(unstable[i])) for i in live)
+        for i, (obs, reward, term, trunc, info) in results:
+            rows.write(i, obs, reward, term, trunc, info)
+            self.done[i] = term or trunc
         for i in ended:
             obs, info = self.envs[i].reset()
             rows.write(i, obs, 0.0, False, False, info)
