@@ -63,6 +63,10 @@ class TD3Config:
     """The actor's last layer starts in U(-s, s), so tanh starts far from saturation."""
     preact_penalty: float = 1e-3
     """Weight of mean(pre-tanh action^2) in the actor loss: pulls a saturated actor back."""
+    preact_margin: float = 0.0
+    """The penalty counts only the part of |pre-tanh action| beyond this margin, so a margin
+    of 1.5 (tanh 0.905) fences off saturation without pulling actions towards zero; 0: the
+    whole pre-tanh action (the penalty above)."""
     obs_matmul: Literal["auto", "float32", "bfloat16"] = "auto"
     """Precision of the big observation-side matmuls (first layers); all else, the weights
     and Adam stay float32. auto: bfloat16 for observations of 256+ dims where the chip has
@@ -90,6 +94,7 @@ class TD3Config:
         check_range("burst_steps", self.burst_steps, 1, 10**6, integer=True)
         check_range("actor_init_scale", self.actor_init_scale, 0.0, 10.0)
         check_range("preact_penalty", self.preact_penalty, 0.0, 1e3)
+        check_range("preact_margin", self.preact_margin, 0.0, 10.0)
         if self.obs_matmul not in ("auto", "float32", "bfloat16"):
             raise ValueError(f"obs_matmul={self.obs_matmul!r} must be one of: "
                              "auto, float32, bfloat16")
@@ -184,6 +189,13 @@ def make_optimisers(nets: Networks, cfg: TD3Config) -> Optimisers:
                       torch.optim.Adam(nets.critic.parameters(), lr=cfg.critic_lr, fused=True))
 
 
+def preact_excess(preact: torch.Tensor, margin: float) -> torch.Tensor:
+    """How far each pre-tanh action reaches beyond +-margin (0 inside); margin 0: itself."""
+    if margin == 0.0:
+        return preact
+    return (preact.abs() - margin).clamp_min(0.0)
+
+
 @torch.no_grad()
 def polyak_update(target: Iterable[torch.Tensor], online: Iterable[torch.Tensor],
                   tau: float) -> None:
@@ -235,7 +247,8 @@ def td3_update(nets: Networks, opts: Optimisers, batch: Batch, step: int,
         preact = nets.actor.preact(batch.obs)
         with frozen(nets.critic):
             q1 = nets.critic(batch.obs, torch.tanh(preact), heads=1)[0]
-        actor_loss = -q1.mean() + cfg.preact_penalty * preact.square().mean()
+        excess = preact_excess(preact, cfg.preact_margin)
+        actor_loss = -q1.mean() + cfg.preact_penalty * excess.square().mean()
         _minimise(opts.actor, actor_loss)
         polyak_update(nets.actor_target.parameters(), nets.actor.parameters(), cfg.tau)
         polyak_update(nets.critic_target.parameters(), nets.critic.parameters(), cfg.tau)

@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from mjcov.agent import (Batch, Networks, TD3Config, make_networks, make_optimisers, obs_dtype,
-                         polyak_update, td3_update)
+                         polyak_update, preact_excess, td3_update)
 from mjcov.networks import Actor, Critics, InputLayer
 
 OBS, ACT, B = 3, 2, 64
@@ -200,3 +200,26 @@ def test_config_errors_are_one_line_and_name_the_value(kwargs: dict, fragment: s
     with pytest.raises(ValueError) as e:
         TD3Config(**kwargs)
     assert fragment in str(e.value) and "\n" not in str(e.value)
+
+
+def test_preact_excess_counts_only_what_lies_beyond_the_margin() -> None:
+    z = torch.tensor([-3.0, -1.0, 0.0, 0.5, 2.0])
+    torch.testing.assert_close(preact_excess(z, 1.5), torch.tensor([1.5, 0.0, 0.0, 0.0, 0.5]))
+    assert preact_excess(z, 0.0) is z  # margin 0: the old penalty, the same tensor
+
+
+def test_preact_margin_leaves_an_unsaturated_actor_alone() -> None:
+    """Inside the margin the penalty adds nothing: the same update as with no penalty."""
+    results = []
+    for penalty in (0.0, 10.0):
+        torch.manual_seed(0)
+        cfg = TD3Config(policy_delay=1, preact_penalty=penalty, preact_margin=1.5)
+        nets, opts = setup(cfg)
+        td3_update(nets, opts, batch(), step=1, cfg=cfg)
+        results.append([p.detach().clone() for p in nets.actor.parameters()])
+    assert all(torch.equal(a, b) for a, b in zip(*results))
+    torch.manual_seed(0)
+    cfg = TD3Config(policy_delay=1, preact_penalty=10.0)  # no margin: the pull towards zero
+    nets, opts = setup(cfg)
+    td3_update(nets, opts, batch(), step=1, cfg=cfg)
+    assert not all(torch.equal(a, b) for a, b in zip(results[0], nets.actor.parameters()))
