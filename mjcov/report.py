@@ -103,24 +103,37 @@ RUN_COLUMNS = [("coverage", "Coverage rate (%)", 1), ("path_length_m", "Total le
 """(record key, column title, decimals) of the across-runs table."""
 
 
+def _run_groups(records: list[dict[str, Any]]) -> dict[str, dict[str, list[dict[str, Any]]]]:
+    """Row name -> spec -> records, one row per label and checkpoint file name, so that
+    best.pt and latest.pt of the same runs are two rows, never two runs of one row."""
+    rows: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(list))
+    for r in records:
+        spec = spec_of(r)
+        file = Path(spec.partition(":")[2]).name if is_network(spec) else ""
+        rows[(r["policy"], file)][spec].append(r)
+    files: dict[str, set[str]] = defaultdict(set)
+    for label, file in rows:
+        files[label].add(file)
+    return {(label if len(files[label]) < 2 else f"{label} ({file})"): runs
+            for (label, file), runs in rows.items()}
+
+
 def runs_markdown(records: list[dict[str, Any]]) -> str:
-    """For each label with several checkpoints (training seeds): each run's mean over the
-    maps, and the mean over runs with a 95% interval over runs (not over maps). Empty when
-    no label has two checkpoints."""
+    """For each label with several runs (training seeds: checkpoints of one file name in
+    different folders): each run's mean over the maps, and the mean over runs with a 95%
+    interval over runs (not over maps). Empty when no label has two runs."""
     lines: list[str] = []
     for grid in sorted({r["grid_size"] for r in records}):
-        specs: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
-        for r in records:
-            if r["grid_size"] == grid:
-                specs[r["policy"]][spec_of(r)].append(r)
-        multi = {label: runs for label, runs in specs.items() if len(runs) > 1}
+        groups = _run_groups([r for r in records if r["grid_size"] == grid])
+        multi = {name: runs for name, runs in groups.items() if len(runs) > 1}
         if not multi:
             continue
         lines += [f"## Across training runs, grid {grid}", "",
                   "| Approach | Runs (maps each) | " +
                   " | ".join(f"{t}: per run / mean ± 95% over runs" for _, t, _ in RUN_COLUMNS)
                   + " |", "|---|---|" + "---|" * len(RUN_COLUMNS)]
-        for label, runs in multi.items():
+        for name, runs in multi.items():
             cells = []
             for key, _, d in RUN_COLUMNS:
                 scale = 100.0 if key == "coverage" else 1.0
@@ -128,7 +141,7 @@ def runs_markdown(records: list[dict[str, Any]]) -> str:
                 m, h = mean_ci(per)
                 cells.append(", ".join(f"{v:.{d}f}" for v in per) + f" / {m:.{d}f} ± {h:.{d}f}")
             maps = "/".join(str(len(rs)) for rs in runs.values())
-            lines.append(f"| {label} | {len(runs)} ({maps}) | " + " | ".join(cells) + " |")
+            lines.append(f"| {name} | {len(runs)} ({maps}) | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 

@@ -133,6 +133,16 @@ def test_runs_of_one_label_get_an_interval_over_runs_not_maps():
     assert runs_markdown([dict(base)]) == ""
 
 
+def test_best_and_latest_of_the_same_runs_are_two_rows_not_four_runs():
+    base = run_episode("random", 40, 1, max_steps=5)
+    recs = [dict(base, policy="td3", spec=f"td3:runs/{run}/{file}", coverage=c)
+            for run in ("a", "b") for file, c in (("best.pt", 0.2), ("latest.pt", 0.4))]
+    md = runs_markdown(recs)
+    assert "| td3 (best.pt) | 2 (1/1) | 20.0, 20.0 / 20.0 ± 0.0 |" in md
+    assert "| td3 (latest.pt) | 2 (1/1) | 40.0, 40.0 / 40.0 ± 0.0 |" in md
+    assert runs_markdown(recs[:2]) == ""  # one run's two checkpoints: no across-runs row
+
+
 @pytest.mark.parametrize("module", ["mjcov.cli.train", "mjcov.cli.eval", "mjcov.cli.render"])
 def test_cli_help_states_each_default_once(module, capsys):
     import importlib
