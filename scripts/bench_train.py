@@ -11,6 +11,7 @@ Prints a table and one JSON line; medians over --reps repetitions.
     python scripts/bench_train.py                        # MjCoverage-v0 defaults
     python scripts/bench_train.py --env-id Pendulum-v1 --steps 2000
     python scripts/bench_train.py --updates-only         # updates/s: threads x dtype
+    python scripts/bench_train.py --updates-only --obs-dims 2070 662 --threads 1
 
 Needs the ``bench`` extra (stable-baselines3) for the sb3 variant.
 """
@@ -90,7 +91,10 @@ def run_sb3(args: argparse.Namespace) -> dict[str, float]:
 
 
 def run_updates(args: argparse.Namespace) -> None:
-    """Raw TD3 updates per second for each thread count x obs-matmul dtype (one process)."""
+    """Raw TD3 updates per second for each obs size x thread count x obs-matmul dtype (one
+    process; the combinations alternate within each repetition)."""
+    import itertools
+
     import gymnasium as gym
     import torch
 
@@ -98,32 +102,34 @@ def run_updates(args: argparse.Namespace) -> None:
     from mjcov.agent import Batch, TD3Config, make_networks, make_optimisers, td3_update
 
     env = gym.make(args.env_id)
-    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    dims = args.obs_dims or [env.observation_space.shape[0]]
+    act_dim = env.action_space.shape[0]
+    threads_list = [args.threads] if args.threads else [1, len(os.sched_getaffinity(0))]
     g = torch.Generator().manual_seed(0)
     rows = {}
     for rep in range(args.reps):
-        for threads in (1, len(os.sched_getaffinity(0))):
+        for obs_dim, threads, dtype in itertools.product(dims, threads_list,
+                                                         ("float32", "bfloat16")):
             torch.set_num_threads(threads)
-            for dtype in ("float32", "bfloat16"):
-                cfg = TD3Config(hidden_sizes=(args.width, args.width), batch_size=args.batch_size,
-                                obs_matmul=dtype)
-                nets = make_networks(obs_dim, act_dim, cfg)
-                opts = make_optimisers(nets, cfg)
-                b = args.batch_size
-                obs = torch.rand(b, obs_dim, generator=g).to(getattr(torch, dtype))
-                batch = Batch(obs, torch.rand(b, act_dim, generator=g) * 2 - 1,
-                              torch.randn(b, generator=g), obs.roll(1, 0), torch.zeros(b))
-                for step in range(1, 6):
-                    td3_update(nets, opts, batch, step, cfg)
-                t0 = time.perf_counter()
-                for step in range(1, 41):
-                    td3_update(nets, opts, batch, step, cfg)
-                rate = 40 / (time.perf_counter() - t0)
-                rows.setdefault(f"{threads} thread(s), {dtype}", []).append(rate)
-    print(f"TD3 updates/s, obs dim {obs_dim}, batch {args.batch_size}, {args.width}x{args.width}, "
+            cfg = TD3Config(hidden_sizes=(args.width, args.width), batch_size=args.batch_size,
+                            obs_matmul=dtype)
+            nets = make_networks(obs_dim, act_dim, cfg)
+            opts = make_optimisers(nets, cfg)
+            b = args.batch_size
+            obs = torch.rand(b, obs_dim, generator=g).to(getattr(torch, dtype))
+            batch = Batch(obs, torch.rand(b, act_dim, generator=g) * 2 - 1,
+                          torch.randn(b, generator=g), obs.roll(1, 0), torch.zeros(b))
+            for step in range(1, 6):
+                td3_update(nets, opts, batch, step, cfg)
+            t0 = time.perf_counter()
+            for step in range(1, 41):
+                td3_update(nets, opts, batch, step, cfg)
+            rate = 40 / (time.perf_counter() - t0)
+            rows.setdefault(f"obs {obs_dim}, {threads} thread(s), {dtype}", []).append(rate)
+    print(f"TD3 updates/s, batch {args.batch_size}, {args.width}x{args.width}, "
           f"median of {args.reps}")
     for key, values in rows.items():
-        print(f"  {key:28s} {statistics.median(values):7.1f}")
+        print(f"  {key:38s} {statistics.median(values):7.1f}")
     print(json.dumps({k: statistics.median(v) for k, v in rows.items()}))
 
 
@@ -150,6 +156,9 @@ def main() -> None:
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
     p.add_argument("--updates-only", action="store_true",
                    help="measure raw updates/s per thread count and dtype instead")
+    p.add_argument("--obs-dims", type=int, nargs="+", default=None,
+                   help="with --updates-only: observation sizes to time side by side "
+                        "(default: the env's)")
     p.add_argument("--worker", choices=VARIANTS, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.updates_only:
