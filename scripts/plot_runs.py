@@ -8,12 +8,16 @@ length, return and collisions against env steps. The label is the folder's name.
 for several training seeds per algorithm:
 
     python scripts/plot_runs.py runs/td3-stall100-s* runs/ddpg-stall100-s* --by-algo
+
+``--by-name`` gives one colour to the runs whose folder names differ only in a trailing
+seed (``td3-map8-s0``, ``td3-map8-s1``), for several variants of one algorithm.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -34,17 +38,22 @@ def algo_of(run: Path) -> str:
         return "?"
 
 
-def line_styles(runs: list[Path], by_algo: bool) -> list[dict]:
+def variant_of(run: Path) -> str:
+    """The run folder's name without a trailing seed ("td3-map8-s1" -> "td3-map8")."""
+    return re.sub(r"-s\d+$", "", run.name)
+
+
+def line_styles(runs: list[Path], by_algo: bool, by_name: bool = False) -> list[dict]:
     """matplotlib keyword arguments (colour, style, label) for each run."""
-    if not by_algo:
+    if not (by_algo or by_name):
         return [{"color": f"C{i % 10}", "label": r.name} for i, r in enumerate(runs)]
-    algos = [algo_of(r) for r in runs]
-    colours = {a: f"C{i}" for i, a in enumerate(dict.fromkeys(algos))}
+    groups = [algo_of(r) if by_algo else variant_of(r) for r in runs]
+    colours = {g: f"C{i % 10}" for i, g in enumerate(dict.fromkeys(groups))}
     out = []
-    for i, (run, algo) in enumerate(zip(runs, algos)):
-        k = algos[:i].count(algo)
-        out.append({"color": colours[algo], "linestyle": STYLES[k % len(STYLES)],
-                    "label": f"{algo}: {run.name}"})
+    for i, (run, g) in enumerate(zip(runs, groups)):
+        k = groups[:i].count(g)
+        out.append({"color": colours[g], "linestyle": STYLES[k % len(STYLES)],
+                    "label": f"{g}: {run.name}" if by_algo else run.name})
     return out
 
 
@@ -55,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="the PNG to write (default: runs.png)")
     p.add_argument("--by-algo", action="store_true",
                    help="one colour per algorithm (TD3, DDPG), a line style per run")
+    p.add_argument("--by-name", action="store_true",
+                   help="one colour per run name without its trailing -s<seed>, a line "
+                        "style per seed")
     a = p.parse_args(argv)
     missing = [str(r) for r in a.runs if not (r / METRICS_FILE).is_file()]
     if missing:
@@ -66,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
-    for run, style in zip(a.runs, line_styles(a.runs, a.by_algo)):
+    for run, style in zip(a.runs, line_styles(a.runs, a.by_algo, a.by_name)):
         rows = read_metrics(run / METRICS_FILE)
         steps = [r["step"] for r in rows]
         for ax, (key, label, scale) in zip(axes, PANELS):

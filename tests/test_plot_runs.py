@@ -49,3 +49,16 @@ def test_by_algo_gives_each_algorithm_one_colour(tmp_path: Path) -> None:
     assert styles[2]["label"] == "td3: c" and styles[3]["label"] == "?: no-config"
     assert [s["color"] for s in plot_runs.line_styles(runs, by_algo=False)] == [
         "C0", "C1", "C2", "C3"]
+
+
+def test_by_name_gives_the_seeds_of_one_variant_one_colour() -> None:
+    sys.path.insert(0, str(SCRIPT.parent))
+    try:
+        import plot_runs
+    finally:
+        sys.path.pop(0)
+    runs = [Path(n) for n in ("td3-map8-s0", "td3-ref-s0", "td3-map8-s1", "td3-map8-s12x")]
+    styles = plot_runs.line_styles(runs, by_algo=False, by_name=True)
+    assert [s["color"] for s in styles] == ["C0", "C1", "C0", "C2"]
+    assert [s["linestyle"] for s in styles] == ["-", "-", "--", "-"]
+    assert styles[2]["label"] == "td3-map8-s1"
