@@ -133,6 +133,17 @@ class CheckpointPolicy:
             return self.actor(x)[0].numpy()
 
 
+def act_single_threaded(policy: Policy) -> None:
+    """Give a checkpoint policy one torch thread, as each mjcov-eval episode has: the float
+    sums, and so the trajectory on a seed, are then the same in mjcov-render and
+    mjcov-eval (with two threads they part within an episode), and one thread is the
+    fastest way to act on one observation at a time."""
+    if isinstance(policy, CheckpointPolicy):
+        import torch
+
+        torch.set_num_threads(1)
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """One recorded episode: everything needed to replay it, state by state."""

@@ -279,3 +279,19 @@ def test_eval_gives_a_checkpoint_the_planners_time_limit(tmp_path):
     rec = run_episode(f"td3:{path}", 12, 5)
     _, info = CoverageEnv(grid_size=12).reset(seed=5)
     assert not rec["terminated"] and rec["steps"] == info["max_episode_steps"]
+
+
+def test_render_acts_with_one_thread_like_eval(tmp_path):
+    """mjcov-eval acts with one torch thread per episode; so must mjcov-render, or the same
+    seed drives a different path (float sums differ with the thread count)."""
+    from mjcov.rollout import act_single_threaded
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        act_single_threaded(RandomPolicy(0))
+        assert torch.get_num_threads() == 2  # not a network: left alone
+        act_single_threaded(load_checkpoint_policy(_write_checkpoint(tmp_path / "p.pt")))
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
