@@ -88,9 +88,9 @@ def make_policy(spec: str, seed: int):
     """(label, policy) for a spec: a planner or 'random' by name, or 'td3:PATH'/'ddpg:PATH'."""
     from mjcov.rollout import load_policy
 
-    if is_network(spec):
-        label, _, path = spec.partition(":")
-        return label, load_policy(path, seed=seed)
+    path = network_path(spec)
+    if path is not None:
+        return spec.partition(":")[0], load_policy(str(path), seed=seed)
     return spec, load_policy(spec, seed=seed)
 
 
@@ -144,10 +144,6 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
 def _run(job: tuple[str, int, int, int | None, bool]) -> dict[str, Any]:
     """One episode in a worker (or in this process with one worker)."""
     spec, grid, seed, max_steps, keep_path = job
-    if is_network(spec):  # one torch thread per episode process is fastest, and
-        import torch  # several threads crawl on a busy machine (docs/benchmarks.md)
-
-        torch.set_num_threads(1)
     return run_episode(spec, grid, seed, max_steps, keep_path=keep_path)
 
 
@@ -156,10 +152,15 @@ def spec_of(rec: dict[str, Any]) -> str:
     return rec.get("spec", rec["policy"])
 
 
+def network_path(spec: str) -> Path | None:
+    """The checkpoint a policy spec names ('td3:PATH', 'ddpg:PATH'), else None."""
+    label, _, path = spec.partition(":")
+    return Path(path) if path and label in ("td3", "ddpg") else None
+
+
 def is_network(spec: str) -> bool:
     """Whether a policy spec names a checkpoint ('td3:PATH', 'ddpg:PATH')."""
-    label, _, path = spec.partition(":")
-    return bool(path) and label in ("td3", "ddpg")
+    return network_path(spec) is not None
 
 
 def episode_key(rec: dict[str, Any]) -> tuple[str, int, int]:

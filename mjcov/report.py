@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from mjcov.evaluate import is_network, spec_of
+from mjcov.evaluate import network_path, spec_of
 
 RESULTS_MD = "results.md"
 COVERAGE_PLOT = "coverage_vs_length.png"
@@ -49,9 +49,9 @@ def row_name(rec: dict[str, Any], records: list[dict[str, Any]]) -> str:
     checkpoints share a label, the label and the checkpoint ("td3 (run-a/best.pt)")."""
     spec = spec_of(rec)
     shared = {spec_of(r) for r in records if r["policy"] == rec["policy"]}
-    if len(shared) < 2 or not is_network(spec):
+    path = network_path(spec)
+    if len(shared) < 2 or path is None:
         return rec["policy"]
-    path = Path(spec.split(":", 1)[1])
     return f"{rec['policy']} ({path.parent.name}/{path.name})"
 
 
@@ -110,8 +110,8 @@ def _run_groups(records: list[dict[str, Any]]) -> dict[str, dict[str, list[dict[
         lambda: defaultdict(list))
     for r in records:
         spec = spec_of(r)
-        file = Path(spec.partition(":")[2]).name if is_network(spec) else ""
-        rows[(r["policy"], file)][spec].append(r)
+        path = network_path(spec)
+        rows[(r["policy"], path.name if path else "")][spec].append(r)
     files: dict[str, set[str]] = defaultdict(set)
     for label, file in rows:
         files[label].add(file)

@@ -76,13 +76,22 @@ def load_policy(name_or_path: str, seed: int = 0) -> Policy:
 
 
 def load_checkpoint_policy(path: str | Path) -> Policy:
-    """The deterministic actor of a checkpoint written by mjcov-train (TD3 or DDPG)."""
+    """The deterministic actor of a checkpoint written by mjcov-train (TD3 or DDPG).
+
+    Sets torch to one thread, for mjcov-eval and mjcov-render alike: the float sums, and
+    so the trajectory on a seed, then agree between them (with two threads they part
+    within an episode), and one thread is the fastest way to act on one observation at a
+    time (several crawl on a busy machine, docs/benchmarks.md)."""
+    import torch
+
     from mjcov import checkpoint
 
     try:
-        return CheckpointPolicy.load(Path(path))
+        policy = CheckpointPolicy.load(Path(path))
     except checkpoint.CheckpointError as exc:
         raise PolicyError(str(exc)) from None
+    torch.set_num_threads(1)
+    return policy
 
 
 class CheckpointPolicy:
@@ -131,17 +140,6 @@ class CheckpointPolicy:
         with torch.inference_mode():
             x = torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1)
             return self.actor(x)[0].numpy()
-
-
-def act_single_threaded(policy: Policy) -> None:
-    """Give a checkpoint policy one torch thread, as each mjcov-eval episode has: the float
-    sums, and so the trajectory on a seed, are then the same in mjcov-render and
-    mjcov-eval (with two threads they part within an episode), and one thread is the
-    fastest way to act on one observation at a time."""
-    if isinstance(policy, CheckpointPolicy):
-        import torch
-
-        torch.set_num_threads(1)
 
 
 @dataclass(frozen=True)

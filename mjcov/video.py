@@ -256,14 +256,12 @@ def run(cfg: RenderConfig, progress: bool = True) -> str:
     """
     from tqdm import tqdm
 
-    from mjcov.rollout import (act_single_threaded, load_checkpoint_policy, load_policy,
-                               make_env, rollouts)
+    from mjcov.rollout import load_checkpoint_policy, load_policy, make_env, rollouts
 
     outputs = [Path(cfg.out)] + ([Path(cfg.png)] if cfg.png else [])
     with atomic_outputs(outputs) as temps:
         policy = (load_checkpoint_policy(cfg.checkpoint) if cfg.checkpoint is not None
                   else load_policy(str(cfg.policy), cfg.seed))
-        act_single_threaded(policy)
         env = make_env(policy, cfg.grid_size)
         total = cfg.episodes * cfg.max_steps if cfg.max_steps else None
         try:

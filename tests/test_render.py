@@ -284,14 +284,14 @@ def test_eval_gives_a_checkpoint_the_planners_time_limit(tmp_path):
 def test_render_acts_with_one_thread_like_eval(tmp_path):
     """mjcov-eval acts with one torch thread per episode; so must mjcov-render, or the same
     seed drives a different path (float sums differ with the thread count)."""
-    from mjcov.rollout import act_single_threaded
+    from mjcov.rollout import load_policy
 
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(2)
-        act_single_threaded(RandomPolicy(0))
+        load_policy("random")
         assert torch.get_num_threads() == 2  # not a network: left alone
-        act_single_threaded(load_checkpoint_policy(_write_checkpoint(tmp_path / "p.pt")))
+        load_checkpoint_policy(_write_checkpoint(tmp_path / "p.pt"))
         assert torch.get_num_threads() == 1
     finally:
         torch.set_num_threads(before)
