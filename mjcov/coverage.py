@@ -23,7 +23,14 @@ def footprint_cells(x: float, y: float, radius: float, cell: float, n: int) -> l
     Only the cells of the disc's bounding square are tested, so the cost depends on the
     footprint, not on the grid size. Cells outside the grid are dropped.
     """
-    out = []
+    return footprint_offsets(x, y, radius, cell, n)[0]
+
+
+def footprint_offsets(x: float, y: float, radius: float, cell: float,
+                      n: int) -> tuple[list[int], list[float]]:
+    """``footprint_cells`` and, flat, the offsets ``dx, dy`` of each cell's centre from (x, y)
+    (the footprint raycast aims its rays with them)."""
+    out, offsets = [], []
     r2 = radius * radius
     i0, i1 = max(math.ceil((x - radius) / cell - 0.5), 0), min(math.floor((x + radius) / cell - 0.5), n - 1)
     j0, j1 = max(math.ceil((y - radius) / cell - 0.5), 0), min(math.floor((y + radius) / cell - 0.5), n - 1)
@@ -33,7 +40,8 @@ def footprint_cells(x: float, y: float, radius: float, cell: float, n: int) -> l
             dy = (j + 0.5) * cell - y
             if dx * dx + dy * dy <= r2:
                 out.append(i * n + j)
-    return out
+                offsets += (dx, dy)
+    return out, offsets
 
 
 class CoverageGrid:
@@ -113,6 +121,8 @@ class MultiScaleMaps:
         self.n, self.scales, self.crop, self.pad = grid_size, scales, crop, crop // 2 + 1
         self.levels = [self._empty_level(s) for s in scales]
         self.sensed = np.zeros(grid_size * grid_size, dtype=bool)
+        self._crop_cell: float | None = None
+        self._geometry: list[tuple[float, int, int, np.ndarray]] = []
 
     def _empty_level(self, s: int) -> np.ndarray:
         m = -(-self.n // s)
@@ -143,12 +153,22 @@ class MultiScaleMaps:
 
     def crops(self, x: float, y: float, cell: float, out: np.ndarray) -> None:
         """Write the crops centred on (x, y) into ``out`` of shape (levels, channels, S, S)."""
-        half, pad, crop = self.crop // 2, self.pad, self.crop
-        for k, (s, level) in enumerate(zip(self.scales, self.levels)):
-            limit = level.shape[1] - crop
-            i = min(max(int(x / (cell * s)) + pad - half, 0), limit)
-            j = min(max(int(y / (cell * s)) + pad - half, 0), limit)
+        crop = self.crop
+        if self._crop_cell != cell:
+            self._crop_geometry(cell)
+        for k, (size, offset, limit, level) in enumerate(self._geometry):
+            i = int(x / size) + offset  # conditionals, not min/max: this runs every step
+            i = 0 if i < 0 else limit if i > limit else i
+            j = int(y / size) + offset
+            j = 0 if j < 0 else limit if j > limit else j
             out[k] = level[:, i:i + crop, j:j + crop]
+
+    def _crop_geometry(self, cell: float) -> None:
+        """Per level: map cell size in metres, index offset, largest crop start, the level."""
+        self._crop_cell = cell
+        offset = self.pad - self.crop // 2
+        self._geometry = [(cell * s, offset, level.shape[1] - self.crop, level)
+                          for s, level in zip(self.scales, self.levels)]
 
     def sensed_grid(self) -> np.ndarray:
         """(N, N) bool view of the sensed obstacle cells."""

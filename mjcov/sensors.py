@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from mjcov import names
-from mjcov.coverage import footprint_cells
+from mjcov.coverage import footprint_offsets
 
 FOOTPRINT_EYE_HEIGHT = 1.0
 """Height in metres of the point the footprint rays start from."""
@@ -83,21 +83,31 @@ class Footprint:
         self.groups = _group_mask(names.FLOOR_GROUP)
         side = math.ceil(2 * radius / cell) + 2
         self.vec = np.zeros(3 * side * side)
+        self.vec[2::3] = -FOOTPRINT_EYE_HEIGHT  # every ray points down; cast sets x and y
         self.dist = np.zeros(side * side)
         self.geomid = np.zeros(side * side, dtype=np.int32)
+        self.eye = np.array([0.0, 0.0, FOOTPRINT_EYE_HEIGHT])
+        self._views: dict[int, tuple[np.ndarray, ...]] = {}
 
     def cast(self, x: float, y: float) -> list[int]:
         """Flat indices of the floor cells under the disc at (x, y) that the rays hit."""
-        cells = footprint_cells(x, y, self.radius, self.cell, self.n)
-        if not cells:
-            return cells
-        n, c, h = self.n, self.cell, FOOTPRINT_EYE_HEIGHT
-        vec = []
-        for k in cells:
-            i, j = divmod(k, n)
-            vec += ((i + 0.5) * c - x, (j + 0.5) * c - y, -h)
+        cells, offsets = footprint_offsets(x, y, self.radius, self.cell, self.n)
         m = len(cells)
-        self.vec[: 3 * m] = vec
-        mujoco.mj_multiRay(self.model, self.data, [x, y, h], self.vec[: 3 * m], self.groups, 1,
-                           -1, self.geomid[:m], self.dist[:m], None, m, 2.0 * h)
-        return [k for k, g in zip(cells, self.geomid[:m].tolist()) if g >= 0]
+        if not m:
+            return cells
+        views = self._views.get(m) or self._make_views(m)
+        views[0].flat = offsets  # the rays' x and y, to each cell's centre
+        self.eye[0], self.eye[1] = x, y
+        mujoco.mj_multiRay(self.model, self.data, self.eye, views[1], self.groups, 1, -1,
+                           views[2], views[3], None, m, 2.0 * FOOTPRINT_EYE_HEIGHT)
+        geomid = views[2].tolist()
+        if min(geomid) >= 0:
+            return cells
+        return [k for k, g in zip(cells, geomid) if g >= 0]
+
+    def _make_views(self, m: int) -> tuple[np.ndarray, ...]:
+        """Views of the ray buffers for ``m`` rays (made once per count: slicing costs)."""
+        views = (self.vec.reshape(-1, 3)[:m, :2], self.vec[: 3 * m], self.geomid[:m],
+                 self.dist[:m])
+        self._views[m] = views
+        return views

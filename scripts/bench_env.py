@@ -4,7 +4,9 @@ For each grid size and obstacle setting, one run records an env episode under se
 random actions, then replays the same actions through ``mj_step`` on a fresh MjData of
 the same model (same substeps): the ratio env step / raw physics is the env's overhead.
 Also: reset time per grid size, and the native vector env against one env.
-Medians over --reps repetitions; prints a table and JSON.
+Medians over --reps repetitions (the ratio: the median of the per-repetition ratios, each
+measured side by side, so that load that comes and goes between repetitions cancels);
+prints a table and JSON.
 
     python scripts/bench_env.py            # full run, about 2 minutes on 2 cores
     python scripts/bench_env.py --quick    # smoke run
@@ -58,7 +60,7 @@ def time_env_and_raw(kwargs: dict, steps: int, seed: int) -> dict[str, float]:
         ctrl[0], ctrl[1] = left, right
         mujoco.mj_step(m, d, nstep=env.frame_skip)
     raw_us = (time.perf_counter() - t) / steps * 1e6
-    return {"env_us": env_us, "raw_us": raw_us, "reset_s": reset_s}
+    return {"env_us": env_us, "raw_us": raw_us, "ratio": env_us / raw_us, "reset_s": reset_s}
 
 
 def time_vector(num_envs: int, steps: int, seed: int, warmup: int = 50) -> dict[str, float]:
@@ -124,7 +126,7 @@ def main() -> None:
             n = CoverageEnv(**kwargs).config.world.obstacle_count
             rows.append({"grid_size": g, "obstacles": obstacles, "num_obstacles": n,
                          "env_steps_per_s": 1e6 / r["env_us"], "env_us": r["env_us"],
-                         "raw_us": r["raw_us"], "ratio": r["env_us"] / r["raw_us"],
+                         "raw_us": r["raw_us"], "ratio": r["ratio"],
                          "reset_s": r["reset_s"]})
     vec = median_of(time_vector, reps, a.num_envs, vsteps)
     equal = {r["grid_size"]: r["env_steps_per_s"] for r in rows if r["obstacles"] == "equal"}

@@ -81,6 +81,22 @@ def test_crop_is_centred_on_the_robot():
     assert out[0, COVERAGE].sum() == 1.0 and out[0, COVERAGE, 2, 2] == 1.0
 
 
+
+def test_crops_are_the_level_slices_around_the_robot_anywhere():
+    maps = MultiScaleMaps(grid_size=20, scales=(1, 2, 4, 8), crop=6)
+    rng = np.random.default_rng(0)
+    for level in maps.levels:
+        level[...] = rng.random(level.shape)
+    out = np.zeros((4, 2, 6, 6), np.float32)
+    for cell in (0.1, 0.25):  # a second cell size must not reuse the first one's geometry
+        for x, y in rng.uniform(-1.0, 21 * cell, (300, 2)):
+            maps.crops(x, y, cell, out)
+            for k, (s, level) in enumerate(zip(maps.scales, maps.levels)):
+                limit = level.shape[1] - 6
+                i = min(max(int(x / (cell * s)) + maps.pad - 3, 0), limit)
+                j = min(max(int(y / (cell * s)) + maps.pad - 3, 0), limit)
+                np.testing.assert_array_equal(out[k], level[:, i:i + 6, j:j + 6])
+
 def test_nearest_uncovered_hand_computed():
     reachable = np.ones((3, 3), dtype=bool)
     grid = CoverageGrid(reachable)

@@ -148,6 +148,25 @@ def test_ranges_agree_with_mj_ray_and_the_rangefinder_sensors():
     np.testing.assert_allclose(info["ranges"], sensor, atol=1e-9)
 
 
+
+def test_footprint_rays_hit_the_floor_at_the_centres_of_the_footprint_cells():
+    from mjcov.coverage import footprint_cells
+    from mjcov.sensors import FOOTPRINT_EYE_HEIGHT
+
+    u = make().unwrapped
+    u.reset(seed=5)
+    fp, rng, n, c = u.footprint, np.random.default_rng(0), u.grid.n, u.config.world.cell_size
+    side = u.config.world.arena_side
+    for x, y in rng.uniform(-0.1, side + 0.1, (200, 2)):
+        cells = fp.cast(x, y)
+        assert cells == footprint_cells(x, y, fp.radius, c, n)  # the floor is under every cell
+        m = len(cells)
+        hits = fp.eye + fp.dist[:m, None] * fp.vec[: 3 * m].reshape(m, 3)
+        i, j = np.divmod(cells, n)
+        np.testing.assert_allclose(hits[:, :2], np.stack([i + 0.5, j + 0.5], 1) * c, atol=1e-9)
+        np.testing.assert_allclose(hits[:, 2], 0.0, atol=1e-9)
+        assert fp.eye[2] == FOOTPRINT_EYE_HEIGHT
+
 def _drive(env, action, steps):
     env.reset(seed=0)
     u = env.unwrapped
