@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from mjcov.evaluate import network_path, spec_of
+from mjcov.runlog import run_dir_of, variant_of
 
 RESULTS_MD = "results.md"
 COVERAGE_PLOT = "coverage_vs_length.png"
@@ -104,24 +105,31 @@ RUN_COLUMNS = [("coverage", "Coverage rate (%)", 1), ("path_length_m", "Total le
 
 
 def _run_groups(records: list[dict[str, Any]]) -> dict[str, dict[str, list[dict[str, Any]]]]:
-    """Row name -> spec -> records, one row per label and checkpoint file name, so that
-    best.pt and latest.pt of the same runs are two rows, never two runs of one row."""
-    rows: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
+    """Row name -> spec -> records: one row per label, variant (the run folder's name
+    without its -s<seed>) and checkpoint file name, so that best.pt and latest.pt of the
+    same runs are two rows, and two variants two rows, never more runs of one row."""
+    rows: dict[tuple[str, str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
         lambda: defaultdict(list))
     for r in records:
         spec = spec_of(r)
         path = network_path(spec)
-        rows[(r["policy"], path.name if path else "")][spec].append(r)
+        variant, file = (variant_of(run_dir_of(path)), path.name) if path else ("", "")
+        rows[(r["policy"], variant, file)][spec].append(r)
+    variants: dict[str, set[str]] = defaultdict(set)
     files: dict[str, set[str]] = defaultdict(set)
-    for label, file in rows:
+    for label, variant, file in rows:
+        variants[label].add(variant)
         files[label].add(file)
-    return {(label if len(files[label]) < 2 else f"{label} ({file})"): runs
-            for (label, file), runs in rows.items()}
+    out = {}
+    for (label, variant, file), runs in rows.items():
+        name = label + (f" {variant}" if len(variants[label]) > 1 else "")
+        out[name + (f" ({file})" if len(files[label]) > 1 else "")] = runs
+    return out
 
 
 def runs_markdown(records: list[dict[str, Any]]) -> str:
     """For each label with several runs (training seeds: checkpoints of one file name in
-    different folders): each run's mean over the maps, and the mean over runs with a 95%
+    run folders named alike but for their -s<seed>): each run's mean over the maps, and the mean over runs with a 95%
     interval over runs (not over maps). Empty when no label has two runs."""
     lines: list[str] = []
     for grid in sorted({r["grid_size"] for r in records}):

@@ -6,6 +6,7 @@ import csv
 import datetime
 import json
 import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,8 @@ CURVES_FILE = "curves.png"
 """Coverage rate and path length against training steps."""
 RUNS_DIR = "runs"
 """Where runs go when no output folder is given."""
+CHECKPOINTS_DIR = "checkpoints"
+"""The run's sub-folder of kept checkpoints (``--keep-checkpoints``): step-<N>.pt."""
 LEARNER_COLUMNS = ("q", "critic_loss", "preact_abs")
 """The learner's state at the last update: mean Q, critic loss, mean |pre-tanh action|
 (a saturating actor shows as preact_abs growing past about 3)."""
@@ -37,6 +40,18 @@ def default_run_dir(algo: str, root: str | Path = RUNS_DIR) -> Path:
         n += 1
         path = Path(root) / f"{algo}-{stamp}-{n}"
     return path
+
+
+def run_dir_of(checkpoint: Path) -> Path:
+    """The run folder a checkpoint file belongs to (its own, or above CHECKPOINTS_DIR)."""
+    parent = checkpoint.parent
+    return parent.parent if parent.name == CHECKPOINTS_DIR else parent
+
+
+def variant_of(run_dir: Path) -> str:
+    """The run folder's name without a trailing seed ("td3-map8-s1" -> "td3-map8"): runs
+    whose names differ only there are seeds of one variant."""
+    return re.sub(r"-s\d+$", "", run_dir.name)
 
 
 def write_config(run_dir: Path, configs: Mapping[str, Any]) -> Path:

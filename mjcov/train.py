@@ -34,8 +34,6 @@ LATEST = "latest.pt"
 """The newest checkpoint of a run (written at each evaluation and at exit)."""
 BEST = "best.pt"
 """The checkpoint with the best evaluation: highest mean coverage, then shortest path."""
-CHECKPOINTS = "checkpoints"
-"""Folder of the run that keeps every evaluation's checkpoint (with keep_checkpoints)."""
 REPLAY_FILE = "replay.npz"
 """The replay buffer, saved beside latest.pt at exit when save_replay is on."""
 TRAIN_SEEDS = (2**31, 2**63)
@@ -204,8 +202,8 @@ class Trainer:
             self._save(self.run_dir / BEST, with_replay=False)
         self._save(self.run_dir / LATEST, with_replay=False)
         if self.cfg.keep_checkpoints:
-            (self.run_dir / CHECKPOINTS).mkdir(exist_ok=True)
-            self._save(self.run_dir / CHECKPOINTS / f"step-{self.step}.pt", with_replay=False)
+            (self.run_dir / runlog.CHECKPOINTS_DIR).mkdir(exist_ok=True)
+            self._save(self.run_dir / runlog.CHECKPOINTS_DIR / f"step-{self.step}.pt", with_replay=False)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
 
     # ----- checkpoints ----------------------------------------------------------------

@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from pathlib import Path
 
-from mjcov.runlog import CONFIG_FILE, METRICS_FILE, read_metrics
+from mjcov.runlog import CONFIG_FILE, METRICS_FILE, read_metrics, variant_of
 
 PANELS = (("coverage", "coverage (%)", 100.0), ("path_length", "path (m)", 1.0),
           ("return", "return", 1.0), ("collisions", "collisions", 1.0))
@@ -36,11 +35,6 @@ def algo_of(run: Path) -> str:
         return json.loads((run / CONFIG_FILE).read_text())["td3"]["algo"]
     except (OSError, ValueError, KeyError, TypeError):
         return "?"
-
-
-def variant_of(run: Path) -> str:
-    """The run folder's name without a trailing seed ("td3-map8-s1" -> "td3-map8")."""
-    return re.sub(r"-s\d+$", "", run.name)
 
 
 def line_styles(runs: list[Path], by_algo: bool, by_name: bool = False) -> list[dict]:

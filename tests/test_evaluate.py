@@ -124,7 +124,7 @@ def test_runs_of_one_label_get_an_interval_over_runs_not_maps():
     base = run_episode("random", 40, 1, max_steps=5)
     recs = [dict(base, policy="td3", spec=f"td3:runs/{run}/best.pt", seed=m, coverage=c,
                  path_length_m=10.0, collisions=1)
-            for run, covs in (("a", (0.1, 0.3)), ("b", (0.3, 0.3)), ("c", (0.4, 0.6)))
+            for run, covs in (("x-s0", (0.1, 0.3)), ("x-s1", (0.3, 0.3)), ("x-s2", (0.4, 0.6)))
             for m, c in enumerate(covs)]
     md = runs_markdown(recs + [dict(base)])
     # per run: 20, 30, 50 (%); over runs: mean 33.3, sd 15.28, t(2) = 4.303 -> 37.9
@@ -136,12 +136,25 @@ def test_runs_of_one_label_get_an_interval_over_runs_not_maps():
 def test_best_and_latest_of_the_same_runs_are_two_rows_not_four_runs():
     base = run_episode("random", 40, 1, max_steps=5)
     recs = [dict(base, policy="td3", spec=f"td3:runs/{run}/{file}", coverage=c)
-            for run in ("a", "b") for file, c in (("best.pt", 0.2), ("latest.pt", 0.4))]
+            for run in ("x-s0", "x-s1") for file, c in (("best.pt", 0.2), ("latest.pt", 0.4))]
     md = runs_markdown(recs)
     assert "| td3 (best.pt) | 2 (1/1) | 20.0, 20.0 / 20.0 ± 0.0 |" in md
     assert "| td3 (latest.pt) | 2 (1/1) | 40.0, 40.0 / 40.0 ± 0.0 |" in md
     assert runs_markdown(recs[:2]) == ""  # one run's two checkpoints: no across-runs row
 
+
+
+def test_variants_of_one_label_are_rows_of_their_own_seeds():
+    base = run_episode("random", 40, 1, max_steps=5)
+    recs = [dict(base, policy="td3", spec=f"td3:runs/{run}/checkpoints/step-200000.pt",
+                 coverage=c)
+            for run, c in (("map8-s0", 0.4), ("map8-s1", 0.6), ("utd-s0", 0.1), ("utd-s1", 0.3),
+                           ("other", 0.9))]
+    md = runs_markdown(recs)
+    assert "| td3 map8 | 2 (1/1) | 40.0, 60.0 / 50.0 ±" in md
+    assert "| td3 utd | 2 (1/1) | 10.0, 30.0 / 20.0 ±" in md
+    assert "other" not in md  # a folder without a -s<seed> sibling is one run: no row
+    assert runs_markdown([recs[0], recs[2]]) == ""  # one run of each variant
 
 @pytest.mark.parametrize("module", ["mjcov.cli.train", "mjcov.cli.eval", "mjcov.cli.render"])
 def test_cli_help_states_each_default_once(module, capsys):
