@@ -47,13 +47,15 @@ def mean_ci(values: list[float]) -> tuple[float, float]:
 
 def row_name(rec: dict[str, Any], records: list[dict[str, Any]]) -> str:
     """The policy's name in tables and figures: its label ("td3"), or, where two
-    checkpoints share a label, the label and the checkpoint ("td3 (run-a/best.pt)")."""
+    checkpoints share a label, the label and the checkpoint in its run folder
+    ("td3 (run-a/best.pt)", "td3 (run-a/checkpoints/step-1000.pt)")."""
     spec = spec_of(rec)
     shared = {spec_of(r) for r in records if r["policy"] == rec["policy"]}
     path = network_path(spec)
     if len(shared) < 2 or path is None:
         return rec["policy"]
-    return f"{rec['policy']} ({path.parent.name}/{path.name})"
+    run = run_dir_of(path)
+    return f"{rec['policy']} ({run.name}/{path.relative_to(run).as_posix()})"
 
 
 def group(records: list[dict[str, Any]]) -> dict[tuple[int, str], list[dict[str, Any]]]:

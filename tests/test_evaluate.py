@@ -118,6 +118,9 @@ def test_two_checkpoints_with_one_label_get_two_rows():
     md = results_markdown([a, b, dict(base)], 0.1)
     assert "| td3 (a/best.pt) |" in md and "| td3 (b/best.pt) |" in md
     assert "| random |" in md  # a unique label keeps its plain name
+    kept = [dict(a, spec=f"td3:runs/{run}/checkpoints/step-5.pt") for run in ("a", "b")]
+    md = results_markdown(kept, 0.1)  # kept checkpoints of two runs: two rows, not one
+    assert "| td3 (a/checkpoints/step-5.pt) |" in md and "| td3 (b/checkpoints/step-5.pt) |" in md
 
 
 def test_runs_of_one_label_get_an_interval_over_runs_not_maps():
