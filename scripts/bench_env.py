@@ -106,6 +106,15 @@ def main() -> None:
     p.add_argument("--vector-steps", type=int, default=4000,
                    help="env steps of one env per repetition of the vector comparison (the "
                         "vector env steps twice as many, over its worlds)")
+    p.add_argument("--grids", type=int, nargs="+", default=[40, 100, 500],
+                   help="grid sizes of the per-grid table")
+    p.add_argument("--obstacles", nargs="+", choices=("equal", "default"),
+                   default=["equal", "default"],
+                   help="obstacle settings of the per-grid table: 4 boxes at every grid size "
+                        "(equal), or the area-scaled default")
+    p.add_argument("--no-vector", action="store_true",
+                   help="skip the vector env comparison (e.g. to compare two checkouts: "
+                        "PYTHONPATH=OTHER_CHECKOUT python scripts/bench_env.py ...)")
     p.add_argument("--vector-only", action="store_true",
                    help="only the vector env against one env (no per-grid table)")
     a = p.parse_args()
@@ -119,8 +128,8 @@ def main() -> None:
                           "vector_steps": vsteps, "num_envs": a.num_envs, **vec}))
         return
     rows = []
-    for obstacles in ("equal", "default"):
-        for g in (40, 100, 500):
+    for obstacles in a.obstacles:
+        for g in a.grids:
             kwargs = {"grid_size": g} | ({"num_obstacles": 4} if obstacles == "equal" else {})
             r = median_of(time_env_and_raw, reps, kwargs, steps)
             n = CoverageEnv(**kwargs).config.world.obstacle_count
@@ -128,19 +137,23 @@ def main() -> None:
                          "env_steps_per_s": 1e6 / r["env_us"], "env_us": r["env_us"],
                          "raw_us": r["raw_us"], "ratio": r["ratio"],
                          "reset_s": r["reset_s"]})
-    vec = median_of(time_vector, reps, a.num_envs, vsteps)
+    vec = {} if a.no_vector else median_of(time_vector, reps, a.num_envs, vsteps)
     equal = {r["grid_size"]: r["env_steps_per_s"] for r in rows if r["obstacles"] == "equal"}
-    summary = {"ratio_500_over_40_equal_obstacles": equal[500] / equal[40], **vec,
-               "num_envs": a.num_envs}
+    summary = {**vec, "num_envs": a.num_envs} if vec else {}
+    if 40 in equal and 500 in equal:
+        summary["ratio_500_over_40_equal_obstacles"] = equal[500] / equal[40]
     print(f"{'grid':>5} {'obstacles':>10} {'n':>4} {'steps/s':>9} {'env us':>8} "
           f"{'raw us':>8} {'ratio':>6} {'reset s':>8}")
     for r in rows:
         print(f"{r['grid_size']:>5} {r['obstacles']:>10} {r['num_obstacles']:>4} "
               f"{r['env_steps_per_s']:>9.0f} {r['env_us']:>8.1f} {r['raw_us']:>8.1f} "
               f"{r['ratio']:>6.3f} {r['reset_s']:>8.3f}")
-    print(f"steps/s at 500 / at 40 (equal obstacles): {summary['ratio_500_over_40_equal_obstacles']:.3f}")
-    print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
-          f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
+    if "ratio_500_over_40_equal_obstacles" in summary:
+        print(f"steps/s at 500 / at 40 (equal obstacles): "
+              f"{summary['ratio_500_over_40_equal_obstacles']:.3f}")
+    if vec:
+        print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
+              f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
     print(json.dumps({"machine": platform.processor() or platform.machine(),
                       "reps": reps, "steps": steps, "rows": rows, "summary": summary}))
 
