@@ -1,23 +1,31 @@
 #!/usr/bin/env bash
 # Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md):
-#   STEPS=200000 EXPORT=1 scripts/train_reference.sh   (EXPORT=1 writes the pick over it)
+#   OUT=runs/td3-map6long-s1 SEED=1 STEPS=200000 scripts/train_reference.sh --map-size 6
+#   OUT=runs/td3-map6long-s1 SEED=1 STEPS=400000 PICK=400000 EXPORT=1 \
+#     scripts/train_reference.sh --map-size 6 --resume runs/td3-map6long-s1/latest.pt
+# (EXPORT=1 writes the pick over the shipped file.)
 #
 # TD3 (Fujimoto's defaults, 256x256 MLPs) on MjCoverage-v0 at grid 40 with the shaped
 # reward (new floor per m², a time penalty, a per-contact-onset penalty; equation (1)'s
 # coverage term off), one update per 4 env steps, 1000-step training episodes (time limit
 # factor 1) that also end after 100 steps without new floor (--stall-limit 100),
 # egocentric maps of five 8x8 crops (--map-size 8 --map-scales 1 2 4 8 16: 662 numbers of
-# observation, not the env default's 2070), evaluated every 25k steps on the held-out
-# seeds 10000-10004, every evaluation's checkpoint kept (--keep-checkpoints).
+# observation, not the env default's 2070; the shipped policy adds --map-size 6: 382),
+# evaluated every 25k steps on the held-out seeds 10000-10004, every evaluation's
+# checkpoint kept (--keep-checkpoints).
 #
-# The shipped file is checkpoints/step-200000.pt of the run `td3-map8-s0` (fifth session,
-# STEPS=200000): of its last three checkpoints, the best on 20 validation maps (seeds
-# 2000-2019, disjoint from the 50 test maps), which is its last. Wall time: 16.6 min on
-# 2 shared vCPUs with two or three other jobs beside it. EXPORT=1 exports step-$PICK.pt
-# (PICK, default 200000).
+# The shipped file is checkpoints/step-400000.pt of the run `td3-map6long-s1` (sixth
+# session): of the last three checkpoints of three seeds of the 6x6 maps (350k-400k) and
+# of the 8x8 maps run to 500k (450k-500k), the best on 20 validation maps (seeds
+# 2000-2019, disjoint from the 50 test maps). Wall time: 50 min on 2 shared vCPUs with
+# two other training jobs beside it (23 min to 200k, 28 min more to 400k).
+# A run's first N steps do not depend on STEPS: the 200k checkpoints of STEPS=500000 are
+# bit-identical to those of STEPS=200000 (checked), so the policy shipped in the fifth
+# session is `STEPS=200000 PICK=200000` (seed 0), and the sixth session's 8x8 runner-up
+# `SEED=2 STEPS=500000 PICK=475000`.
 # MAPS=16 gives the env default maps (four 16x16 crops, scales 1 2 4 8): every run of the
 # first four sessions used them, so their commands in docs/learning.md need MAPS=16
-# (the policy shipped before, td3-stall-s0's best.pt at step 225k, is
+# (the policy shipped in the third session, td3-stall-s0's best.pt at step 225k, is
 # `MAPS=16 STEPS=300000`, stopped at 200k and resumed to 300k).
 # The ablations of docs/learning.md: SEED=1, SEED=2; ALGO=ddpg SEED=0|1|2 (TD3 against
 # DDPG, three seeds each, STEPS=200000); STALL=none; and the extra flags below (fifth
