@@ -131,8 +131,9 @@ def _run_groups(records: list[dict[str, Any]]) -> dict[str, dict[str, list[dict[
 
 def runs_markdown(records: list[dict[str, Any]]) -> str:
     """For each label with several runs (training seeds: checkpoints of one file name in
-    run folders named alike but for their -s<seed>): each run's mean over the maps, and the mean over runs with a 95%
-    interval over runs (not over maps). Empty when no label has two runs."""
+    run folders named alike but for their -s<seed>): each run's mean over the maps, and
+    the mean over runs with a 95% interval over runs (not over maps). Empty when no label
+    has two runs."""
     lines: list[str] = []
     for grid in sorted({r["grid_size"] for r in records}):
         groups = _run_groups([r for r in records if r["grid_size"] == grid])
