@@ -3,7 +3,7 @@
 #   OUT=runs/td3-map6long-s1 SEED=1 STEPS=200000 scripts/train_reference.sh --map-size 6
 #   OUT=runs/td3-map6long-s1 SEED=1 STEPS=400000 PICK=400000 EXPORT=1 \
 #     scripts/train_reference.sh --map-size 6 --resume runs/td3-map6long-s1/latest.pt
-# (EXPORT=1 writes the pick over the shipped file.)
+# (EXPORT=1 writes checkpoints/step-$PICK.pt over the shipped file; it needs PICK.)
 #
 # TD3 (Fujimoto's defaults, 256x256 MLPs) on MjCoverage-v0 at grid 40 with the shaped
 # reward (new floor per m², a time penalty, a per-contact-onset penalty; equation (1)'s
@@ -40,7 +40,12 @@ STALL=${STALL:-100}
 STEPS=${STEPS:-200000}
 OUT=${OUT:-runs/$ALGO-stall$STALL-s$SEED}
 EXPORT=${EXPORT:-0}
-PICK=${PICK:-200000}
+PICK=${PICK:-}  # the step whose checkpoint EXPORT=1 exports: no default, so a bare
+# EXPORT=1 cannot put another run's checkpoint over the shipped one
+if [ "$EXPORT" = 1 ] && [ -z "$PICK" ]; then
+  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=400000)" >&2
+  exit 2
+fi
 MAPS=${MAPS:-8}
 case "$MAPS" in
   8) MAP_ARGS=(--map-size 8 --map-scales 1 2 4 8 16) ;;
