@@ -117,12 +117,14 @@ class MultiScaleMaps:
     the designated area's boundary is part of the task, the obstacles in it are not.
     """
 
-    def __init__(self, grid_size: int, scales: tuple[int, ...], crop: int) -> None:
+    def __init__(self, grid_size: int, scales: tuple[int, ...], crop: int,
+                 cell_size: float) -> None:
         self.n, self.scales, self.crop, self.pad = grid_size, scales, crop, crop // 2 + 1
         self.levels = [self._empty_level(s) for s in scales]
         self.sensed = np.zeros(grid_size * grid_size, dtype=bool)
-        self._crop_cell: float | None = None
-        self._geometry: list[tuple[float, int, int, np.ndarray]] = []
+        offset = self.pad - crop // 2  # per level: map cell in metres, index offset,
+        self._geometry = [(cell_size * s, offset, level.shape[1] - crop, level)  # last start
+                          for s, level in zip(scales, self.levels)]
 
     def _empty_level(self, s: int) -> np.ndarray:
         m = -(-self.n // s)
@@ -151,24 +153,15 @@ class MultiScaleMaps:
                 new.append(k)
         self.add(OBSTACLES, new)
 
-    def crops(self, x: float, y: float, cell: float, out: np.ndarray) -> None:
+    def crops(self, x: float, y: float, out: np.ndarray) -> None:
         """Write the crops centred on (x, y) into ``out`` of shape (levels, channels, S, S)."""
         crop = self.crop
-        if self._crop_cell != cell:
-            self._crop_geometry(cell)
         for k, (size, offset, limit, level) in enumerate(self._geometry):
             i = int(x / size) + offset  # conditionals, not min/max: this runs every step
             i = 0 if i < 0 else limit if i > limit else i
             j = int(y / size) + offset
             j = 0 if j < 0 else limit if j > limit else j
             out[k] = level[:, i:i + crop, j:j + crop]
-
-    def _crop_geometry(self, cell: float) -> None:
-        """Per level: map cell size in metres, index offset, largest crop start, the level."""
-        self._crop_cell = cell
-        offset = self.pad - self.crop // 2
-        self._geometry = [(cell * s, offset, level.shape[1] - self.crop, level)
-                          for s, level in zip(self.scales, self.levels)]
 
     def sensed_grid(self) -> np.ndarray:
         """(N, N) bool view of the sensed obstacle cells."""

@@ -124,7 +124,7 @@ class CoverageEnv(gym.Env):
                               cfg.frame_skip)
         n, c = cfg.world.grid_size, cfg.world.cell_size
         self.grid = CoverageGrid(self.layout.reachable)
-        self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size)
+        self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size, c)
         self.ring = Ring(self.model, self.data, cfg.num_rangefinders, cfg.max_range)
         self.footprint = Footprint(self.model, self.data, self.robot.radius, c, n)
         w, self._area = 2.0 * self.robot.radius, self.layout.reachable_area
@@ -224,7 +224,7 @@ class CoverageEnv(gym.Env):
         obs[a:b] = [r * inv for r in self.ranges] + [
             speed, yaw_rate, math.sin(yaw), math.cos(yaw), *self._action]
         a, b, shape = lay["maps"]
-        self.maps.crops(x, y, c, obs[a:b].reshape(shape))
+        self.maps.crops(x, y, obs[a:b].reshape(shape))
 
     def _frontier_distance(self) -> float:
         """Metres to the nearest uncovered reachable cell: computed only when the

@@ -158,11 +158,6 @@ def network_path(spec: str) -> Path | None:
     return Path(path) if path and label in ("td3", "ddpg") else None
 
 
-def is_network(spec: str) -> bool:
-    """Whether a policy spec names a checkpoint ('td3:PATH', 'ddpg:PATH')."""
-    return network_path(spec) is not None
-
-
 def episode_key(rec: dict[str, Any]) -> tuple[str, int, int]:
     """(policy spec, grid size, seed): what identifies an episode across runs."""
     return spec_of(rec), rec["grid_size"], rec["seed"]

@@ -202,8 +202,9 @@ class Trainer:
             self._save(self.run_dir / BEST, with_replay=False)
         self._save(self.run_dir / LATEST, with_replay=False)
         if self.cfg.keep_checkpoints:
-            (self.run_dir / runlog.CHECKPOINTS_DIR).mkdir(exist_ok=True)
-            self._save(self.run_dir / runlog.CHECKPOINTS_DIR / f"step-{self.step}.pt", with_replay=False)
+            kept = self.run_dir / runlog.CHECKPOINTS_DIR
+            kept.mkdir(exist_ok=True)
+            self._save(kept / f"step-{self.step}.pt", with_replay=False)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
 
     # ----- checkpoints ----------------------------------------------------------------

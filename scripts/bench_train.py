@@ -19,6 +19,7 @@ Needs the ``bench`` extra (stable-baselines3) for the sb3 variant.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import statistics
@@ -93,18 +94,17 @@ def run_sb3(args: argparse.Namespace) -> dict[str, float]:
 def run_updates(args: argparse.Namespace) -> None:
     """Raw TD3 updates per second for each obs size x thread count x obs-matmul dtype (one
     process; the combinations alternate within each repetition)."""
-    import itertools
-
     import gymnasium as gym
     import torch
 
     import mjcov  # noqa: F401
     from mjcov.agent import Batch, TD3Config, make_networks, make_optimisers, td3_update
+    from mjcov.vector import usable_cpus
 
     env = gym.make(args.env_id)
     dims = args.obs_dims or [env.observation_space.shape[0]]
     act_dim = env.action_space.shape[0]
-    threads_list = [args.threads] if args.threads else [1, len(os.sched_getaffinity(0))]
+    threads_list = [args.threads] if args.threads else [1, usable_cpus()]
     g = torch.Generator().manual_seed(0)
     rows = {}
     for rep in range(args.reps):

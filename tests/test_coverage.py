@@ -47,7 +47,7 @@ def test_coverage_never_exceeds_one():
 
 
 def test_multiscale_levels_average_blocks():
-    maps = MultiScaleMaps(grid_size=4, scales=(1, 2), crop=4)
+    maps = MultiScaleMaps(grid_size=4, scales=(1, 2), crop=4, cell_size=0.1)
     maps.add(COVERAGE, [0, 1, 4])        # cells (0,0), (0,1), (1,0)
     pad = maps.pad
     assert maps.levels[0][COVERAGE, pad, pad] == 1.0
@@ -58,7 +58,7 @@ def test_multiscale_levels_average_blocks():
 
 
 def test_multiscale_partial_block_outside_counts_as_obstacle():
-    maps = MultiScaleMaps(grid_size=3, scales=(2,), crop=4)
+    maps = MultiScaleMaps(grid_size=3, scales=(2,), crop=4, cell_size=0.1)
     pad = maps.pad
     # block (1, 1) holds fine cell (2, 2) only: 3 of its 4 cells lie outside the arena
     assert maps.levels[0][OBSTACLES, pad + 1, pad + 1] == pytest.approx(0.75)
@@ -66,7 +66,7 @@ def test_multiscale_partial_block_outside_counts_as_obstacle():
 
 
 def test_obstacle_hits_marked_once():
-    maps = MultiScaleMaps(grid_size=4, scales=(2,), crop=4)
+    maps = MultiScaleMaps(grid_size=4, scales=(2,), crop=4, cell_size=0.1)
     maps.add_obstacle_hits([5, 5])
     maps.add_obstacle_hits([5])
     assert maps.levels[0][OBSTACLES, maps.pad, maps.pad] == pytest.approx(0.25)
@@ -74,28 +74,29 @@ def test_obstacle_hits_marked_once():
 
 
 def test_crop_is_centred_on_the_robot():
-    maps = MultiScaleMaps(grid_size=8, scales=(1,), crop=4)
+    maps = MultiScaleMaps(grid_size=8, scales=(1,), crop=4, cell_size=0.1)
     maps.add(COVERAGE, [3 * 8 + 5])      # cell (3, 5)
     out = np.zeros((1, 2, 4, 4), np.float32)
-    maps.crops(0.35, 0.55, 0.1, out)     # robot in cell (3, 5): crop rows 1..4, cols 3..6
+    maps.crops(0.35, 0.55, out)     # robot in cell (3, 5): crop rows 1..4, cols 3..6
     assert out[0, COVERAGE].sum() == 1.0 and out[0, COVERAGE, 2, 2] == 1.0
 
 
 
 def test_crops_are_the_level_slices_around_the_robot_anywhere():
-    maps = MultiScaleMaps(grid_size=20, scales=(1, 2, 4, 8), crop=6)
     rng = np.random.default_rng(0)
-    for level in maps.levels:
-        level[...] = rng.random(level.shape)
     out = np.zeros((4, 2, 6, 6), np.float32)
-    for cell in (0.1, 0.25):  # a second cell size must not reuse the first one's geometry
-        for x, y in rng.uniform(-1.0, 21 * cell, (300, 2)):
-            maps.crops(x, y, cell, out)
+    for cell in (0.1, 0.25):  # the geometry is the cell size's: each maps object its own
+        maps = MultiScaleMaps(grid_size=20, scales=(1, 2, 4, 8), crop=6, cell_size=cell)
+        for level in maps.levels:
+            level[...] = rng.random(level.shape)
+        for x, y in rng.uniform(-1.0, 20 * cell + 1.0, (300, 2)):  # past both clamps
+            maps.crops(x, y, out)
             for k, (s, level) in enumerate(zip(maps.scales, maps.levels)):
                 limit = level.shape[1] - 6
                 i = min(max(int(x / (cell * s)) + maps.pad - 3, 0), limit)
                 j = min(max(int(y / (cell * s)) + maps.pad - 3, 0), limit)
                 np.testing.assert_array_equal(out[k], level[:, i:i + 6, j:j + 6])
+
 
 def test_nearest_uncovered_hand_computed():
     reachable = np.ones((3, 3), dtype=bool)

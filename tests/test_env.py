@@ -148,7 +148,6 @@ def test_ranges_agree_with_mj_ray_and_the_rangefinder_sensors():
     np.testing.assert_allclose(info["ranges"], sensor, atol=1e-9)
 
 
-
 def test_footprint_rays_hit_the_floor_at_the_centres_of_the_footprint_cells():
     from mjcov.coverage import footprint_cells
     from mjcov.sensors import FOOTPRINT_EYE_HEIGHT
@@ -166,6 +165,7 @@ def test_footprint_rays_hit_the_floor_at_the_centres_of_the_footprint_cells():
         np.testing.assert_allclose(hits[:, :2], np.stack([i + 0.5, j + 0.5], 1) * c, atol=1e-9)
         np.testing.assert_allclose(hits[:, 2], 0.0, atol=1e-9)
         assert fp.eye[2] == FOOTPRINT_EYE_HEIGHT
+
 
 def _drive(env, action, steps):
     env.reset(seed=0)

@@ -146,7 +146,6 @@ def test_best_and_latest_of_the_same_runs_are_two_rows_not_four_runs():
     assert runs_markdown(recs[:2]) == ""  # one run's two checkpoints: no across-runs row
 
 
-
 def test_variants_of_one_label_are_rows_of_their_own_seeds():
     base = run_episode("random", 40, 1, max_steps=5)
     recs = [dict(base, policy="td3", spec=f"td3:runs/{run}/checkpoints/step-200000.pt",
@@ -158,6 +157,7 @@ def test_variants_of_one_label_are_rows_of_their_own_seeds():
     assert "| td3 utd | 2 (1/1) | 10.0, 30.0 / 20.0 ±" in md
     assert "other" not in md  # a folder without a -s<seed> sibling is one run: no row
     assert runs_markdown([recs[0], recs[2]]) == ""  # one run of each variant
+
 
 @pytest.mark.parametrize("module", ["mjcov.cli.train", "mjcov.cli.eval", "mjcov.cli.render"])
 def test_cli_help_states_each_default_once(module, capsys):
