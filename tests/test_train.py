@@ -144,6 +144,37 @@ def test_keep_checkpoints_keeps_every_evaluation(tmp_path: Path) -> None:
     assert not (tmp_path / "d" / "checkpoints").exists()
 
 
+def _weights(path: Path) -> dict[str, np.ndarray]:
+    nets = checkpoint.load(path)["networks"]
+    return {f"{n}.{k}": v.numpy() for n, state in nets.items() for k, v in state.items()}
+
+
+def _assert_same_weights(a: Path, b: Path) -> None:
+    wa, wb = _weights(a), _weights(b)
+    assert wa.keys() == wb.keys()
+    for key in wa:
+        np.testing.assert_array_equal(wa[key], wb[key], err_msg=key)
+
+
+def test_same_seed_same_weights_and_resume_is_deterministic(tmp_path: Path) -> None:
+    """A run's weights depend only on its seed, and so do a resumed run's: the two-command
+    recipe of scripts/train_reference.sh (train, then --resume) is reproducible."""
+    def run(name: str, steps: int, resume: Path | None = None, seed: int = 0) -> Path:
+        cfg = TrainConfig(total_steps=steps, learning_starts=100, eval_every=steps,
+                          eval_episodes=2, buffer_size=1000, out=str(tmp_path / name),
+                          seed=seed, resume=str(resume) if resume else None,
+                          **(QUIET | {"save_replay": True}))
+        train(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+        return tmp_path / name / LATEST
+
+    first = run("a", 300)
+    _assert_same_weights(first, run("b", 300))
+    with pytest.raises(AssertionError):
+        _assert_same_weights(first, run("other-seed", 300, seed=1))  # the check can fail
+    _assert_same_weights(run("c", 500, resume=first), run("d", 500, resume=first))
+    assert checkpoint.load(tmp_path / "c" / LATEST)["counters"]["step"] == 500
+
+
 class Stuck(Recorder):
     """A Recorder whose info reports coverage that grows only in the first two steps."""
 
