@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md):
-#   OUT=runs/td3-map6long-s1 SEED=1 STEPS=200000 scripts/train_reference.sh --map-size 6
-#   OUT=runs/td3-map6long-s1 SEED=1 STEPS=400000 PICK=400000 EXPORT=1 \
-#     scripts/train_reference.sh --map-size 6 --resume runs/td3-map6long-s1/latest.pt
+#   OUT=runs/td3-map6long-s1 SEED=1 MAPS=6 STEPS=400000 RESUME_AT=200000 PICK=400000 \
+#     EXPORT=1 scripts/train_reference.sh
+# RESUME_AT lists the steps where the run stops and resumes from its latest.pt, as the
+# shipped run did: a resume starts a new episode, so a run with stops is reproducible
+# (tested) but not the same run as one without them.
 # (EXPORT=1 writes checkpoints/step-$PICK.pt over the shipped file; it needs PICK.)
 #
 # TD3 (Fujimoto's defaults, 256x256 MLPs) on MjCoverage-v0 at grid 40 with the shaped
@@ -40,6 +42,7 @@ STALL=${STALL:-100}
 STEPS=${STEPS:-200000}
 OUT=${OUT:-runs/$ALGO-stall$STALL-s$SEED}
 EXPORT=${EXPORT:-0}
+RESUME_AT=${RESUME_AT:-}  # steps where the run stops and resumes, as the shipped run did
 PICK=${PICK:-}  # the step whose checkpoint EXPORT=1 exports: no default, so a bare
 # EXPORT=1 cannot put another run's checkpoint over the shipped one
 if [ "$EXPORT" = 1 ] && [ -z "$PICK" ]; then
@@ -48,16 +51,30 @@ if [ "$EXPORT" = 1 ] && [ -z "$PICK" ]; then
 fi
 MAPS=${MAPS:-8}
 case "$MAPS" in
+  4) MAP_ARGS=(--map-size 4 --map-scales 1 2 4 8 16 32) ;;  # six scales: the same reach
+  6) MAP_ARGS=(--map-size 6 --map-scales 1 2 4 8 16) ;;
   8) MAP_ARGS=(--map-size 8 --map-scales 1 2 4 8 16) ;;
   16) MAP_ARGS=() ;;  # the env defaults: --map-size 16 --map-scales 1 2 4 8
-  *) echo "train_reference.sh: MAPS=$MAPS must be 8 or 16" >&2; exit 2 ;;
+  *) echo "train_reference.sh: MAPS=$MAPS must be 4, 6, 8 or 16" >&2; exit 2 ;;
 esac
-mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$STEPS" \
-  --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
-  --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
-  --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
-  --collision-onset-penalty 1.0 --stall-limit "$STALL" --keep-checkpoints \
-  ${MAP_ARGS[@]+"${MAP_ARGS[@]}"} "$@"
+prev=0
+for stop in $RESUME_AT "$STEPS"; do  # each stop must be past the one before
+  if ! [[ "$stop" =~ ^[0-9]+$ ]] || [ "$stop" -le "$prev" ]; then
+    echo "train_reference.sh: RESUME_AT='$RESUME_AT' must be increasing step counts below STEPS=$STEPS" >&2
+    exit 2
+  fi
+  prev=$stop
+done
+resume=()
+for stop in $RESUME_AT "$STEPS"; do
+  mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$stop" \
+    --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
+    --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
+    --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
+    --collision-onset-penalty 1.0 --stall-limit "$STALL" --keep-checkpoints \
+    ${MAP_ARGS[@]+"${MAP_ARGS[@]}"} ${resume[@]+"${resume[@]}"} "$@"
+  resume=(--resume "$OUT/latest.pt")  # the next segment continues this one
+done
 if [ "$EXPORT" = 1 ]; then  # only when asked: ablations must not replace the shipped file
   python scripts/export_policy.py "$OUT/checkpoints/step-$PICK.pt" assets/checkpoints/td3_grid40.pt
 fi
