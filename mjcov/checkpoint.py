@@ -8,6 +8,7 @@ goes to a separate ``.npz`` (read with ``allow_pickle=False``) that the checkpoi
 from __future__ import annotations
 
 import warnings
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -123,13 +124,17 @@ def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str
 
 def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
                      env_kwargs: dict[str, Any], obs_dim: int, act_dim: int,
-                     td3_config: dict[str, Any]) -> None:
-    """Raise CheckpointError unless the checkpoint fits this env and these networks."""
+                     td3_config: dict[str, Any],
+                     env_keys: Collection[str] | None = None) -> None:
+    """Raise CheckpointError unless the checkpoint fits this env and these networks.
+
+    ``env_keys``: the env arguments that must match (None: all of them)."""
     if ckpt["env_id"] != env_id:
         raise CheckpointError(f"{path}: incompatible checkpoint: trained on env "
                               f"{ckpt['env_id']!r}, not {env_id!r}")
     saved = ckpt["env_kwargs"]
-    for key in sorted(set(saved) | set(env_kwargs)):
+    keys = set(saved) | set(env_kwargs)
+    for key in sorted(keys if env_keys is None else keys & set(env_keys)):
         if saved.get(key) != env_kwargs.get(key):
             raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
                                   f"{saved.get(key)!r} in the checkpoint, "

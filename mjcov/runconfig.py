@@ -46,6 +46,10 @@ class TrainConfig:
     """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
     resume: str | None = field(default=None, metadata={"metavar": "CHECKPOINT"})
     """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay)."""
+    change_task: bool = False
+    """On resume, let the task's env arguments (obstacles, time limit, stall limit, reward
+    weights) differ from the checkpoint's, e.g. for a curriculum; what the policy senses
+    must still match. The replay buffer keeps the old task's transitions."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where the networks run; auto: cuda when available."""
     num_threads: int = 0

@@ -22,13 +22,13 @@ import torch
 import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
-from mjcov.config import EnvConfig
+from mjcov.config import POLICY_ARGS, EnvConfig
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import TrainConfig, TrainResult
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, make_env,
                              ThreadTuner, obs_layout, progress_bar, rank, resolve_device,
-                             resolve_threads, rng_states, set_rng_states)
+                             resolve_threads, rng_states, set_rng_states, task_changes)
 
 LATEST = "latest.pt"
 """The newest checkpoint of a run (written at each evaluation and at exit)."""
@@ -233,7 +233,10 @@ class Trainer:
         ckpt = checkpoint.load(path)
         checkpoint.check_compatible(ckpt, path, env_id=self.cfg.env_id,
                                     env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
-                                    act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3))
+                                    act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),
+                                    env_keys=POLICY_ARGS if self.cfg.change_task else None)
+        if changed := task_changes(ckpt["env_kwargs"], self.env_kwargs):
+            self.log(f"the task changed on resume: {changed}")
         for n in NETS:
             checkpoint.load_state(getattr(self.nets, n), ckpt["networks"][n], path, n)
         for n, lr in zip(OPTS, (self.td3.actor_lr, self.td3.critic_lr)):

@@ -209,6 +209,12 @@ class StopOnSignal:
         self._restore()
 
 
+def task_changes(saved: dict[str, Any], current: dict[str, Any]) -> str:
+    """The env arguments that differ between a checkpoint and this run ("" if none)."""
+    keys = sorted(k for k in set(saved) | set(current) if saved.get(k) != current.get(k))
+    return ", ".join(f"{k} {saved.get(k)!r} -> {current.get(k)!r}" for k in keys)
+
+
 def progress_bar(cfg: Any, initial: int) -> tqdm:
     """tqdm over env steps: rate (steps/s), time left, and the latest eval as postfix."""
     return tqdm(total=cfg.total_steps, initial=initial, unit="step", dynamic_ncols=True,

@@ -125,6 +125,14 @@ def test_incompatible_checkpoints_are_refused(tmp_path: Path, over: dict, fragme
     assert fragment in str(e.value) and "incompatible" in str(e.value) and "ck.pt" in str(e.value)
 
 
+def test_env_keys_limit_the_env_arguments_that_must_match(tmp_path: Path) -> None:
+    ck = checkpoint.load(checkpoint.save(tmp_path / "c.pt", payload()))
+    other = ENV_KW | {"grid_size": 60, "map_scales": [1, 2]}
+    check(ck, env_kwargs=other, env_keys=("map_size",))  # the differences are not checked
+    with pytest.raises(CheckpointError, match="map_scales"):
+        check(ck, env_kwargs=other, env_keys=("map_size", "map_scales"))
+
+
 def test_state_dict_mismatch_is_a_checkpoint_error() -> None:
     with pytest.raises(CheckpointError, match="cannot load actor"):
         checkpoint.load_state(torch.nn.Linear(4, 2), torch.nn.Linear(3, 2).state_dict(),

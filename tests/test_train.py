@@ -361,3 +361,14 @@ def test_cli_trains_on_mjcoverage_and_refuses_other_env_args(tmp_path: Path) -> 
     assert ck["env_kwargs"] == EnvConfig.from_kwargs(grid_size=40).to_kwargs()
     assert_one_line_error(cli("--resume", tmp_path / LATEST, "--grid-size", "60"),
                           "incompatible", "grid_size=40 in the checkpoint, 60 here")
+    assert_one_line_error(cli("--resume", tmp_path / LATEST, "--stall-limit", "50"),
+                          "incompatible", "stall_limit=None in the checkpoint, 50 here")
+    assert_one_line_error(cli("--resume", tmp_path / LATEST, "--grid-size", "60",
+                              "--change-task"), "grid_size=40 in the checkpoint, 60 here")
+    r = cli("--resume", tmp_path / LATEST, "--stall-limit", "50", "--time-limit-factor", "2",
+            "--change-task", "--total-steps", "350")
+    assert r.returncode == 0, r.stderr
+    assert ("the task changed on resume: stall_limit None -> 50, time_limit_factor 3.0 -> 2.0"
+            in r.stdout)
+    ck = checkpoint.load(tmp_path / LATEST)
+    assert ck["counters"]["step"] == 350 and ck["env_kwargs"]["stall_limit"] == 50
