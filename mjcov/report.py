@@ -19,6 +19,7 @@ from mjcov.runlog import run_dir_of, variant_of
 
 RESULTS_MD = "results.md"
 COVERAGE_PLOT = "coverage_vs_length.png"
+STEPS_PLOT = "coverage_vs_steps.png"
 PATHS_PLOT = "paths.png"
 T975 = [12.71, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
@@ -157,25 +158,40 @@ def runs_markdown(records: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def plot_coverage_vs_length(records: list[dict[str, Any]], path: Path) -> None:
-    """Mean coverage against path length, one line per policy, one panel per grid size."""
+CURVE_AXES = {"length": (2, "path length (m)"), "steps": (0, "env steps")}
+"""x axis of a coverage plot: (column of an episode's curve points, axis label)."""
+
+
+def mean_coverage_curve(records: list[dict[str, Any]], col: int,
+                        points: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """The episodes' mean coverage at ``points`` values of their curves' column ``col``
+    (0: steps, 2: path length), from 0 to the largest; an episode keeps its final
+    coverage past its end."""
+    top = max(r["curve"][-1][col] for r in records) or 1.0
+    xs = np.linspace(0, top, points)
+    ys = [np.interp(xs, [p[col] for p in r["curve"]], [p[1] for p in r["curve"]])
+          for r in records]
+    return xs, np.mean(ys, axis=0)
+
+
+def plot_coverage(records: list[dict[str, Any]], path: Path, x: str = "length") -> None:
+    """Mean coverage against path length or env steps (``x``), one line per policy, one
+    panel per grid size; an episode that ended early keeps its final coverage."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    col, xlabel = CURVE_AXES[x]
     grids = sorted({r["grid_size"] for r in records})
     fig, axes = plt.subplots(1, len(grids), figsize=(6 * len(grids), 4.5), squeeze=False)
     for ax, grid in zip(axes[0], grids):
         for (g, policy), rs in group(records).items():
             if g != grid:
                 continue
-            top = max(r["curve"][-1][2] for r in rs) or 1.0
-            xs = np.linspace(0, top, 100)
-            ys = [np.interp(xs, [p for _, _, p in r["curve"]], [c for _, c, _ in r["curve"]])
-                  for r in rs]
-            ax.plot(xs, 100 * np.mean(ys, axis=0), label=policy)
-        ax.set(title=f"grid {grid}", xlabel="path length (m)", ylabel="coverage (%)", ylim=(0, 101))
+            xs, ys = mean_coverage_curve(rs, col)
+            ax.plot(xs, 100 * ys, label=policy)
+        ax.set(title=f"grid {grid}", xlabel=xlabel, ylabel="coverage (%)", ylim=(0, 101))
         ax.grid(alpha=0.3)
         ax.legend()
     fig.tight_layout()
@@ -221,10 +237,11 @@ def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
 
 
 def write_report(records: list[dict[str, Any]], out: Path, cell_size: float) -> list[Path]:
-    """results.md and both figures in ``out``."""
+    """results.md and the three figures in ``out``."""
     md = out / RESULTS_MD
     across = runs_markdown(records)
     md.write_text(results_markdown(records, cell_size) + ("\n" + across if across else ""))
-    plot_coverage_vs_length(records, out / COVERAGE_PLOT)
+    plot_coverage(records, out / COVERAGE_PLOT, "length")
+    plot_coverage(records, out / STEPS_PLOT, "steps")
     plot_paths(records, out / PATHS_PLOT)
-    return [md, out / COVERAGE_PLOT, out / PATHS_PLOT]
+    return [md, out / COVERAGE_PLOT, out / STEPS_PLOT, out / PATHS_PLOT]

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
-from mjcov.report import mean_ci, results_markdown, runs_markdown
+from mjcov.report import mean_ci, mean_coverage_curve, results_markdown, runs_markdown
 
 
 def test_parse_seeds():
@@ -22,6 +22,16 @@ def test_mean_ci_hand_computed():
     m, h = mean_ci([1.0, 2.0, 3.0])
     assert m == 2.0 and h == pytest.approx(4.303 * 1.0 / 3**0.5)
     assert mean_ci([5.0]) == (5.0, 0.0)
+
+
+def test_mean_coverage_curve_hand_computed():
+    short = {"curve": [[0, 0.0, 0.0], [10, 0.5, 1.0]]}  # ends at step 10 with 50%
+    long = {"curve": [[0, 0.0, 0.0], [20, 1.0, 4.0]]}
+    xs, ys = mean_coverage_curve([short, long], 0, points=5)  # steps 0, 5, 10, 15, 20
+    assert xs.tolist() == [0, 5, 10, 15, 20]
+    assert ys == pytest.approx([0.0, 0.25, 0.5, 0.625, 0.75])  # short keeps its 50%
+    xs, ys = mean_coverage_curve([short, long], 2, points=3)  # path 0, 2, 4 m
+    assert xs.tolist() == [0, 2, 4] and ys == pytest.approx([0.0, 0.5, 0.75])
 
 
 def test_episode_record_fields_and_values():
@@ -53,7 +63,7 @@ def test_cli_writes_results_and_plots(tmp_path):
     assert r.returncode == 0, r.stderr
     records = json.loads((out / "results.json").read_text())
     assert len(records) == 4 and {x["policy"] for x in records} == {"random", "greedy"}
-    for name in ("results.md", "coverage_vs_length.png", "paths.png"):
+    for name in ("results.md", "coverage_vs_length.png", "coverage_vs_steps.png", "paths.png"):
         assert (out / name).stat().st_size > 0
 
 
