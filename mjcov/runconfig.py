@@ -49,7 +49,8 @@ class TrainConfig:
     change_task: bool = False
     """On resume, let the task's env arguments (obstacles, time limit, stall limit, reward
     weights) differ from the checkpoint's, e.g. for a curriculum; what the policy senses
-    must still match. The replay buffer keeps the old task's transitions."""
+    must still match. The replay buffer keeps the old task's transitions; best.pt is then
+    picked among the new task's evaluations."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where the networks run; auto: cuda when available."""
     num_threads: int = 0

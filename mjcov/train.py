@@ -235,8 +235,6 @@ class Trainer:
                                     env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
                                     act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),
                                     env_keys=POLICY_ARGS if self.cfg.change_task else None)
-        if changed := task_changes(ckpt["env_kwargs"], self.env_kwargs):
-            self.log(f"the task changed on resume: {changed}")
         for n in NETS:
             checkpoint.load_state(getattr(self.nets, n), ckpt["networks"][n], path, n)
         for n, lr in zip(OPTS, (self.td3.actor_lr, self.td3.critic_lr)):
@@ -247,6 +245,9 @@ class Trainer:
         c = ckpt["counters"]
         self.step, self.updates, self.episodes = c["step"], c["updates"], c["episodes"]
         self.elapsed, self.best = c["elapsed"], ckpt.get("best")
+        if changed := task_changes(ckpt["env_kwargs"], self.env_kwargs):
+            self.best = None  # best.pt ranks evaluations of the new task only
+            self.log(f"the task changed on resume: {changed}")
         set_rng_states(ckpt["rng"], self.rng, self.seed_rng, self.device)
         replay = checkpoint.restore_replay(ckpt, path, self.replay, self.step)
         self.log(f"resumed from {path} at step {self.step}; replay buffer {replay}")

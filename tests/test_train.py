@@ -175,6 +175,25 @@ def test_same_seed_same_weights_and_resume_is_deterministic(tmp_path: Path) -> N
     assert checkpoint.load(tmp_path / "c" / LATEST)["counters"]["step"] == 500
 
 
+
+def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) -> None:
+    def cfg(steps: int, **over: object) -> TrainConfig:
+        return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
+                           eval_episodes=1, buffer_size=500, out=str(tmp_path),
+                           **(QUIET | {"save_replay": True} | over))
+    train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    ck = checkpoint.load(tmp_path / LATEST)
+    ck["best"] = {"step": 0, "coverage": 2.0, "path_length": 0.0, "return": 0.0}  # unbeatable
+    checkpoint.save(tmp_path / LATEST, ck)
+    new_task = EnvConfig.from_kwargs(time_limit_factor=2.0)
+    with pytest.raises(checkpoint.CheckpointError, match="time_limit_factor=3.0"):
+        Trainer(cfg(200, resume=str(tmp_path / LATEST)), SMALL, new_task, env_fn=PointGoal)
+    lines: list[str] = []
+    result = train(cfg(200, resume=str(tmp_path / LATEST), change_task=True), SMALL,
+                   new_task, env_fn=PointGoal, log=lines.append)
+    assert "the task changed on resume: time_limit_factor 3.0 -> 2.0" in lines
+    assert result.best_metrics is not None and result.best_metrics["step"] == 200
+
 class Stuck(Recorder):
     """A Recorder whose info reports coverage that grows only in the first two steps."""
 
