@@ -162,16 +162,41 @@ CURVE_AXES = {"length": (2, "path length (m)"), "steps": (0, "env steps")}
 """x axis of a coverage plot: (column of an episode's curve points, axis label)."""
 
 
-def mean_coverage_curve(records: list[dict[str, Any]], col: int,
-                        points: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """The episodes' mean coverage at ``points`` values of their curves' column ``col``
-    (0: steps, 2: path length), from 0 to the largest; an episode keeps its final
-    coverage past its end."""
-    top = max(r["curve"][-1][col] for r in records) or 1.0
-    xs = np.linspace(0, top, points)
+def mean_coverage_at(records: list[dict[str, Any]], col: int, xs: np.ndarray) -> np.ndarray:
+    """The episodes' mean coverage at ``xs`` of their curves' column ``col`` (0: steps,
+    2: path length); an episode keeps its final coverage past its end."""
     ys = [np.interp(xs, [p[col] for p in r["curve"]], [p[1] for p in r["curve"]])
           for r in records]
-    return xs, np.mean(ys, axis=0)
+    return np.mean(ys, axis=0)
+
+
+def mean_coverage_curve(records: list[dict[str, Any]], col: int,
+                        points: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """``mean_coverage_at`` ``points`` values from 0 to the largest in the episodes."""
+    xs = np.linspace(0, max(r["curve"][-1][col] for r in records) or 1.0, points)
+    return xs, mean_coverage_at(records, col, xs)
+
+
+STEPS_FRACTIONS = (1 / 6, 1 / 3, 1 / 2, 2 / 3, 5 / 6, 1)
+"""Where the coverage-over-time table looks: fractions of the longest episode."""
+
+
+def steps_markdown(records: list[dict[str, Any]]) -> str:
+    """Mean coverage at fixed env steps, one table per grid size: how fast each policy
+    covers, not only how much by the end."""
+    lines = []
+    for grid in sorted({r["grid_size"] for r in records}):
+        longest = max(r["steps"] for r in records if r["grid_size"] == grid)
+        steps = np.array([round(f * longest) for f in STEPS_FRACTIONS])
+        lines += [f"## Grid {grid}: mean coverage (%) at env steps", "",
+                  "| Approach | " + " | ".join(str(s) for s in steps) + " |",
+                  "|---|" + "---|" * len(steps)]
+        for (g, name), rs in group(records).items():
+            if g == grid:
+                cov = 100 * mean_coverage_at(rs, 0, steps)
+                lines.append(f"| {name} | " + " | ".join(f"{c:.1f}" for c in cov) + " |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def plot_coverage(records: list[dict[str, Any]], path: Path, x: str = "length") -> None:
@@ -240,7 +265,8 @@ def write_report(records: list[dict[str, Any]], out: Path, cell_size: float) -> 
     """results.md and the three figures in ``out``."""
     md = out / RESULTS_MD
     across = runs_markdown(records)
-    md.write_text(results_markdown(records, cell_size) + ("\n" + across if across else ""))
+    md.write_text(results_markdown(records, cell_size) + "\n" + steps_markdown(records)
+                  + ("\n" + across if across else ""))
     plot_coverage(records, out / COVERAGE_PLOT, "length")
     plot_coverage(records, out / STEPS_PLOT, "steps")
     plot_paths(records, out / PATHS_PLOT)

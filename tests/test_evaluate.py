@@ -7,7 +7,8 @@ import sys
 import pytest
 
 from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
-from mjcov.report import mean_ci, mean_coverage_curve, results_markdown, runs_markdown
+from mjcov.report import (mean_ci, mean_coverage_curve, results_markdown, runs_markdown,
+                          steps_markdown)
 
 
 def test_parse_seeds():
@@ -32,6 +33,17 @@ def test_mean_coverage_curve_hand_computed():
     assert ys == pytest.approx([0.0, 0.25, 0.5, 0.625, 0.75])  # short keeps its 50%
     xs, ys = mean_coverage_curve([short, long], 2, points=3)  # path 0, 2, 4 m
     assert xs.tolist() == [0, 2, 4] and ys == pytest.approx([0.0, 0.5, 0.75])
+
+
+def test_steps_table_hand_computed():
+    a = {"policy": "a", "spec": "a", "grid_size": 40, "steps": 60,
+         "curve": [[0, 0.0, 0.0], [60, 0.6, 3.0]]}
+    b = {"policy": "b", "spec": "b", "grid_size": 40, "steps": 30,  # done at step 30
+         "curve": [[0, 0.0, 0.0], [30, 0.9, 2.0]]}
+    lines = steps_markdown([a, b]).splitlines()
+    assert "| Approach | 10 | 20 | 30 | 40 | 50 | 60 |" in lines  # sixths of the longest
+    assert "| a | 10.0 | 20.0 | 30.0 | 40.0 | 50.0 | 60.0 |" in lines
+    assert "| b | 30.0 | 60.0 | 90.0 | 90.0 | 90.0 | 90.0 |" in lines
 
 
 def test_episode_record_fields_and_values():
