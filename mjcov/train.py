@@ -199,16 +199,18 @@ class Trainer:
         bar.set_postfix_str(describe(metrics), refresh=False)
         if self.best is None or rank(metrics) > rank(self.best):
             self.best = {"step": self.step, **metrics}
-            self._save(self.run_dir / BEST, with_replay=False)
-        self._save(self.run_dir / LATEST, with_replay=False)
+            self._save(self.run_dir / BEST, with_replay=False, elapsed=wall)
+        self._save(self.run_dir / LATEST, with_replay=False, elapsed=wall)
         if self.cfg.keep_checkpoints:
             kept = self.run_dir / runlog.CHECKPOINTS_DIR
             kept.mkdir(exist_ok=True)
-            self._save(kept / f"step-{self.step}.pt", with_replay=False)
+            self._save(kept / f"step-{self.step}.pt", with_replay=False, elapsed=wall)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
 
     # ----- checkpoints ----------------------------------------------------------------
-    def _save(self, path: Path, with_replay: bool) -> Path:
+    def _save(self, path: Path, with_replay: bool, elapsed: float | None = None) -> Path:
+        """``elapsed``: wall seconds of training so far (default: as of the last resume or
+        exit), so that a run resumed from a mid-run checkpoint keeps its clock."""
         replay_file = None
         if with_replay:
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
@@ -224,7 +226,7 @@ class Trainer:
             "networks": {n: getattr(self.nets, n).state_dict() for n in NETS},
             "optimisers": {n: getattr(self.opts, n).state_dict() for n in OPTS},
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
-                         "elapsed": self.elapsed},
+                         "elapsed": self.elapsed if elapsed is None else elapsed},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
             "best": self.best, "replay_file": replay_file})
 

@@ -138,6 +138,8 @@ def test_keep_checkpoints_keeps_every_evaluation(tmp_path: Path) -> None:
     kept = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
     assert kept == ["step-10.pt", "step-20.pt", "step-30.pt"]
     assert checkpoint.load(tmp_path / "checkpoints" / "step-20.pt")["counters"]["step"] == 20
+    clocks = [checkpoint.load(tmp_path / "checkpoints" / k)["counters"]["elapsed"] for k in kept]
+    assert 0.0 < clocks[0] < clocks[1] < clocks[2]  # each keeps the run's clock at its step
     default = TrainConfig(total_steps=10, learning_starts=5, eval_every=10, eval_episodes=1,
                           eval_max_steps=2, buffer_size=100, out=str(tmp_path / "d"), **QUIET)
     Trainer(default, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None).run()
