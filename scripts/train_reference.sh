@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md):
-#   OUT=runs/td3-map6long-s1 SEED=1 MAPS=6 STEPS=400000 RESUME_AT=200000 PICK=400000 \
-#     EXPORT=1 scripts/train_reference.sh
+#   OUT=runs/td3-map6xl-s2 SEED=2 MAPS=6 STEPS=700000 RESUME_AT="200000 400000" \
+#     PICK=700000 EXPORT=1 scripts/train_reference.sh
 # RESUME_AT lists the steps where the run stops and resumes from its latest.pt, as the
 # shipped run did: a resume starts a new episode, so a run with stops is reproducible
 # (tested) but not the same run as one without them.
@@ -11,16 +11,17 @@
 # reward (new floor per m², a time penalty, a per-contact-onset penalty; equation (1)'s
 # coverage term off), one update per 4 env steps, 1000-step training episodes (time limit
 # factor 1) that also end after 100 steps without new floor (--stall-limit 100),
-# egocentric maps of five 8x8 crops (--map-size 8 --map-scales 1 2 4 8 16: 662 numbers of
-# observation, not the env default's 2070; the shipped policy adds --map-size 6: 382),
-# evaluated every 25k steps on the held-out seeds 10000-10004, every evaluation's
-# checkpoint kept (--keep-checkpoints).
+# egocentric maps of five 8x8 crops (MAPS=8, the default here: --map-size 8 --map-scales
+# 1 2 4 8 16, 662 numbers of observation, not the env default's 2070; the shipped policy
+# uses MAPS=6, five 6x6 crops: 382), evaluated every 25k steps on the held-out seeds
+# 10000-10004, every evaluation's checkpoint kept (--keep-checkpoints).
 #
-# The shipped file is checkpoints/step-400000.pt of the run `td3-map6long-s1` (sixth
-# session): of the last three checkpoints of three seeds of the 6x6 maps (350k-400k) and
-# of the 8x8 maps run to 500k (450k-500k), the best on 20 validation maps (seeds
-# 2000-2019, disjoint from the 50 test maps). Wall time: 50 min on 2 shared vCPUs with
-# two other training jobs beside it (23 min to 200k, 28 min more to 400k).
+# The shipped file is checkpoints/step-700000.pt of the run `td3-map6xl-s2` (seventh
+# session): of the final checkpoints of this session's seven runs, the best on 20
+# validation maps (seeds 2000-2019, disjoint from the 50 test maps). Wall time: about
+# 2 h 10 min on 2 shared vCPUs with two to six other jobs beside it (23 min to 200k, 28
+# more to 400k, 77 more to 700k). The policy shipped in the sixth session is
+# `OUT=runs/td3-map6long-s1 SEED=1 MAPS=6 STEPS=400000 RESUME_AT=200000 PICK=400000`.
 # A run's first N steps do not depend on STEPS: the 200k checkpoints of STEPS=500000 are
 # bit-identical to those of STEPS=200000 (checked), so the policy shipped in the fifth
 # session is `STEPS=200000 PICK=200000` (seed 0), and the sixth session's 8x8 runner-up
@@ -30,8 +31,10 @@
 # (the policy shipped in the third session, td3-stall-s0's best.pt at step 225k, is
 # `MAPS=16 STEPS=300000`, stopped at 200k and resumed to 300k).
 # The ablations of docs/learning.md: SEED=1, SEED=2; ALGO=ddpg SEED=0|1|2 (TD3 against
-# DDPG, three seeds each, STEPS=200000); STALL=none; and the extra flags below (fifth
-# session: --preact-penalty 1.0 --preact-margin 1.5 with MAPS=16; --utd-ratio 0.5).
+# DDPG, three seeds each, STEPS=200000, with MAPS=16 and with MAPS=6); STALL=none; MAPS=4;
+# and the extra flags below (fifth session: --preact-penalty 1.0 --preact-margin 1.5
+# with MAPS=16; --utd-ratio 0.5; seventh: --change-task --time-limit-factor 3 with
+# --resume from a 400k checkpoint).
 # Further arguments go to mjcov-train after these (a later flag wins), e.g.
 #   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
 set -euo pipefail
@@ -46,7 +49,7 @@ RESUME_AT=${RESUME_AT:-}  # steps where the run stops and resumes, as the shippe
 PICK=${PICK:-}  # the step whose checkpoint EXPORT=1 exports: no default, so a bare
 # EXPORT=1 cannot put another run's checkpoint over the shipped one
 if [ "$EXPORT" = 1 ] && [ -z "$PICK" ]; then
-  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=400000)" >&2
+  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=700000)" >&2
   exit 2
 fi
 MAPS=${MAPS:-8}
