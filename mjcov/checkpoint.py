@@ -133,12 +133,10 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
         raise CheckpointError(f"{path}: incompatible checkpoint: trained on env "
                               f"{ckpt['env_id']!r}, not {env_id!r}")
     saved = ckpt["env_kwargs"]
-    keys = set(saved) | set(env_kwargs)
-    for key in sorted(keys if env_keys is None else keys & set(env_keys)):
-        if saved.get(key) != env_kwargs.get(key):
-            raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
-                                  f"{saved.get(key)!r} in the checkpoint, "
-                                  f"{env_kwargs.get(key)!r} here")
+    for key in env_differences(saved, env_kwargs, env_keys):
+        raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
+                              f"{saved.get(key)!r} in the checkpoint, "
+                              f"{env_kwargs.get(key)!r} here")
     for name, want in (("obs_dim", obs_dim), ("act_dim", act_dim)):
         have = ckpt[name]
         if have != want:
@@ -149,6 +147,14 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
         if have != want:
             raise CheckpointError(f"{path}: incompatible checkpoint: {key}={have!r} in the "
                                   f"checkpoint, {want!r} here")
+
+
+def env_differences(saved: dict[str, Any], current: dict[str, Any],
+                    keys: Collection[str] | None = None) -> list[str]:
+    """The env arguments (of ``keys``; None: all) whose values differ, sorted."""
+    names = set(saved) | set(current)
+    return sorted(k for k in (names if keys is None else names & set(keys))
+                  if saved.get(k) != current.get(k))
 
 
 def _plain(value: Any) -> Any:

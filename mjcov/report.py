@@ -10,7 +10,7 @@ import math
 import statistics
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -163,8 +163,9 @@ CURVE_AXES = {"length": (2, "path length (m)"), "steps": (0, "env steps")}
 
 
 def mean_coverage_at(records: list[dict[str, Any]], col: int, xs: np.ndarray) -> np.ndarray:
-    """The episodes' mean coverage at ``xs`` of their curves' column ``col`` (0: steps,
-    2: path length); an episode keeps its final coverage past its end."""
+    """The episodes' mean coverage at ``xs`` of their curves' column ``col`` (see
+    CURVE_AXES); an episode keeps its final coverage past its end. ``records``: at least
+    one."""
     ys = [np.interp(xs, [p[col] for p in r["curve"]], [p[1] for p in r["curve"]])
           for r in records]
     return np.mean(ys, axis=0)
@@ -172,7 +173,8 @@ def mean_coverage_at(records: list[dict[str, Any]], col: int, xs: np.ndarray) ->
 
 def mean_coverage_curve(records: list[dict[str, Any]], col: int,
                         points: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """``mean_coverage_at`` ``points`` values from 0 to the largest in the episodes."""
+    """``mean_coverage_at`` ``points`` values from 0 to the largest in the episodes
+    (at least one)."""
     xs = np.linspace(0, max(r["curve"][-1][col] for r in records) or 1.0, points)
     return xs, mean_coverage_at(records, col, xs)
 
@@ -187,19 +189,20 @@ def steps_markdown(records: list[dict[str, Any]]) -> str:
     lines = []
     for grid in sorted({r["grid_size"] for r in records}):
         longest = max(r["steps"] for r in records if r["grid_size"] == grid)
-        steps = np.array([round(f * longest) for f in STEPS_FRACTIONS])
+        steps = np.unique([round(f * longest) for f in STEPS_FRACTIONS])
         lines += [f"## Grid {grid}: mean coverage (%) at env steps", "",
                   "| Approach | " + " | ".join(str(s) for s in steps) + " |",
                   "|---|" + "---|" * len(steps)]
         for (g, name), rs in group(records).items():
             if g == grid:
-                cov = 100 * mean_coverage_at(rs, 0, steps)
+                cov = 100 * mean_coverage_at(rs, CURVE_AXES["steps"][0], steps)
                 lines.append(f"| {name} | " + " | ".join(f"{c:.1f}" for c in cov) + " |")
         lines.append("")
     return "\n".join(lines)
 
 
-def plot_coverage(records: list[dict[str, Any]], path: Path, x: str = "length") -> None:
+def plot_coverage(records: list[dict[str, Any]], path: Path,
+                  x: Literal["length", "steps"] = "length") -> None:
     """Mean coverage against path length or env steps (``x``), one line per policy, one
     panel per grid size; an episode that ended early keeps its final coverage."""
     import matplotlib

@@ -70,6 +70,8 @@ class TrainConfig:
             check_range("eval_max_steps", self.eval_max_steps, 1, 10**9, integer=True)
         check_range("buffer_size", self.buffer_size, 1, 10**12, integer=True)
         check_range("num_threads", self.num_threads, 0, 1024, integer=True)
+        if self.change_task and not self.resume:
+            raise ValueError("change_task=True needs resume=CHECKPOINT (a run to continue)")
         if self.device not in ("auto", "cpu", "cuda"):
             raise ValueError(f"device={self.device!r} must be one of: auto, cpu, cuda")
 

@@ -209,8 +209,9 @@ class Trainer:
 
     # ----- checkpoints ----------------------------------------------------------------
     def _save(self, path: Path, with_replay: bool, elapsed: float | None = None) -> Path:
-        """``elapsed``: wall seconds of training so far (default: as of the last resume or
-        exit), so that a run resumed from a mid-run checkpoint keeps its clock."""
+        """Write a checkpoint that --resume continues from (and the replay buffer beside
+        it if asked). ``elapsed``: wall seconds of training so far (default: as of the last
+        resume or exit), so that a run resumed from a mid-run checkpoint keeps its clock."""
         replay_file = None
         if with_replay:
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}

@@ -211,8 +211,8 @@ class StopOnSignal:
 
 def task_changes(saved: dict[str, Any], current: dict[str, Any]) -> str:
     """The env arguments that differ between a checkpoint and this run ("" if none)."""
-    keys = sorted(k for k in set(saved) | set(current) if saved.get(k) != current.get(k))
-    return ", ".join(f"{k} {saved.get(k)!r} -> {current.get(k)!r}" for k in keys)
+    return ", ".join(f"{k} {saved.get(k)!r} -> {current.get(k)!r}"
+                     for k in checkpoint.env_differences(saved, current))
 
 
 def progress_bar(cfg: Any, initial: int) -> tqdm:
@@ -227,7 +227,8 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
     taken from the checkpoint, so a run continues with the settings it started with.
 
     The run folder defaults to the checkpoint's folder. Explicit env or network options
-    that differ from the checkpoint are then refused by the trainer's compatibility check.
+    that differ from the checkpoint are then refused by the trainer's compatibility check,
+    unless this invocation (never a saved config) says --change-task.
     """
     saved = checkpoint.load(cfg.resume)
 
@@ -238,7 +239,7 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
         return type(current)(**kwargs)
 
     train = merged(cfg, saved.get("train_config", {}), {"out": str(Path(cfg.resume).parent)})
-    train = dataclasses.replace(train, resume=cfg.resume)
+    train = dataclasses.replace(train, resume=cfg.resume, change_task=cfg.change_task)
     agent = merged(td3, saved["td3_config"], {})
     given_env = {k: v for k, v in env_cfg.to_kwargs().items() if k in explicit}
     env = EnvConfig.from_kwargs(**(dict(saved["env_kwargs"]) | given_env))

@@ -4,7 +4,9 @@
 #     PICK=700000 EXPORT=1 scripts/train_reference.sh
 # RESUME_AT lists the steps where the run stops and resumes from its latest.pt, as the
 # shipped run did: a resume starts a new episode, so a run with stops is reproducible
-# (tested) but not the same run as one without them.
+# (tested) but not the same run as one without them. Stops should be multiples of 25000
+# (the evaluation period): a run's final step is always evaluated, and such an extra
+# evaluation can become its best.pt.
 # (EXPORT=1 writes checkpoints/step-$PICK.pt over the shipped file; it needs PICK.)
 #
 # TD3 (Fujimoto's defaults, 256x256 MLPs) on MjCoverage-v0 at grid 40 with the shaped
@@ -60,6 +62,10 @@ case "$MAPS" in
   16) MAP_ARGS=() ;;  # the env defaults: --map-size 16 --map-scales 1 2 4 8
   *) echo "train_reference.sh: MAPS=$MAPS must be 4, 6, 8 or 16" >&2; exit 2 ;;
 esac
+if ! [[ "$STEPS" =~ ^[0-9]+$ ]] || [ "$STEPS" -le 0 ]; then
+  echo "train_reference.sh: STEPS=$STEPS must be a positive step count" >&2
+  exit 2
+fi
 prev=0
 for stop in $RESUME_AT "$STEPS"; do  # each stop must be past the one before
   if ! [[ "$stop" =~ ^[0-9]+$ ]] || [ "$stop" -le "$prev" ]; then
@@ -68,14 +74,20 @@ for stop in $RESUME_AT "$STEPS"; do  # each stop must be past the one before
   fi
   prev=$stop
 done
-resume=()
+resume=()  # after "$@": a --resume given here starts the first segment only
 for stop in $RESUME_AT "$STEPS"; do
   mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$stop" \
     --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
     --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
     --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
     --collision-onset-penalty 1.0 --stall-limit "$STALL" --keep-checkpoints \
-    ${MAP_ARGS[@]+"${MAP_ARGS[@]}"} ${resume[@]+"${resume[@]}"} "$@"
+    ${MAP_ARGS[@]+"${MAP_ARGS[@]}"} "$@" ${resume[@]+"${resume[@]}"}
+  reached=$(python -c 'import sys; from mjcov import checkpoint
+print(checkpoint.load(sys.argv[1])["counters"]["step"])' "$OUT/latest.pt")
+  if [ "$reached" -lt "$stop" ]; then  # mjcov-train exits 0 when stopped by a signal
+    echo "train_reference.sh: the run stopped at step $reached before $stop; continue it with --resume $OUT/latest.pt" >&2
+    exit 1
+  fi
   resume=(--resume "$OUT/latest.pt")  # the next segment continues this one
 done
 if [ "$EXPORT" = 1 ]; then  # only when asked: ablations must not replace the shipped file

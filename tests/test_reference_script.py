@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -14,15 +15,19 @@ SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "train_reference.sh"
 TINY = ["--learning-starts", "50", "--eval-every", "100", "--eval-episodes", "1",
         "--eval-max-steps", "20", "--buffer-size", "500", "--hidden-sizes", "32", "32",
         "--no-progress"]  # later flags win over the script's
+SETTINGS = ("ALGO", "SEED", "STALL", "STEPS", "OUT", "EXPORT", "RESUME_AT", "PICK", "MAPS")
 
 
-def run(tmp_path: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
+def run(out: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
+    """The script with only ``env`` set of its settings, and this Python's mjcov-train."""
+    base = {k: v for k, v in os.environ.items() if k not in SETTINGS}
+    base["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{base.get('PATH', '')}"
     return subprocess.run(["bash", str(SCRIPT), *args], capture_output=True, text=True,
-                          env=os.environ | {"OUT": str(tmp_path / "run")} | env, timeout=300)
+                          env=base | {"OUT": str(out)} | env, timeout=300)
 
 
 def test_resume_at_stops_and_resumes_the_run(tmp_path: Path) -> None:
-    r = run(tmp_path, *TINY, STEPS="300", RESUME_AT="100 200", MAPS="4")
+    r = run(tmp_path / "run", *TINY, STEPS="300", RESUME_AT="100 200", MAPS="4")
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("resumed from") == 2 and "at step 200" in r.stdout
     kept = sorted((tmp_path / "run" / "checkpoints").iterdir())
@@ -32,11 +37,26 @@ def test_resume_at_stops_and_resumes_the_run(tmp_path: Path) -> None:
     assert ck["env_kwargs"]["map_size"] == 4 and ck["env_kwargs"]["map_scales"][-1] == 32
 
 
-@pytest.mark.parametrize("env", [{"RESUME_AT": "200 100"}, {"RESUME_AT": "300"},
-                                 {"RESUME_AT": "1e5"}, {"MAPS": "5"}, {"EXPORT": "1"}])
-def test_bad_settings_are_one_line_errors(tmp_path: Path, env: dict[str, str]) -> None:
-    r = run(tmp_path, *TINY, STEPS="300", **env)
+def test_a_given_resume_starts_only_the_first_segment(tmp_path: Path) -> None:
+    assert run(tmp_path / "a", *TINY, STEPS="100", MAPS="4").returncode == 0
+    r = run(tmp_path / "b", *TINY, "--resume", str(tmp_path / "a" / "latest.pt"),
+            STEPS="300", RESUME_AT="200", MAPS="4")
+    assert r.returncode == 0, r.stderr
+    assert f"resumed from {tmp_path / 'a' / 'latest.pt'} at step 100" in r.stdout
+    assert f"resumed from {tmp_path / 'b' / 'latest.pt'} at step 200" in r.stdout
+
+
+@pytest.mark.parametrize("env, message", [
+    ({"RESUME_AT": "200 100"}, "RESUME_AT='200 100' must be increasing"),
+    ({"RESUME_AT": "300"}, "RESUME_AT='300' must be increasing step counts below STEPS=300"),
+    ({"RESUME_AT": "1e5"}, "RESUME_AT='1e5' must be increasing"),
+    ({"STEPS": "0"}, "STEPS=0 must be a positive step count"),
+    ({"MAPS": "5"}, "MAPS=5 must be 4, 6, 8 or 16"),
+    ({"EXPORT": "1"}, "EXPORT=1 needs PICK=<step>")])
+def test_bad_settings_are_one_line_errors(tmp_path: Path, env: dict[str, str],
+                                          message: str) -> None:
+    r = run(tmp_path / "run", *TINY, **({"STEPS": "300"} | env))
     lines = r.stderr.strip().splitlines()
-    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("train_reference.sh:")
-    assert next(iter(env.values())) in lines[0] or "PICK" in lines[0]
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("train_reference.sh: ") and message in lines[0], lines[0]
     assert not (tmp_path / "run").exists()

@@ -177,7 +177,6 @@ def test_same_seed_same_weights_and_resume_is_deterministic(tmp_path: Path) -> N
     assert checkpoint.load(tmp_path / "c" / LATEST)["counters"]["step"] == 500
 
 
-
 def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) -> None:
     def cfg(steps: int, **over: object) -> TrainConfig:
         return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
@@ -189,12 +188,14 @@ def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) ->
     checkpoint.save(tmp_path / LATEST, ck)
     new_task = EnvConfig.from_kwargs(time_limit_factor=2.0)
     with pytest.raises(checkpoint.CheckpointError, match="time_limit_factor=3.0"):
-        Trainer(cfg(200, resume=str(tmp_path / LATEST)), SMALL, new_task, env_fn=PointGoal)
+        Trainer(cfg(200, resume=str(tmp_path / LATEST)), SMALL, new_task, env_fn=PointGoal,
+                log=lambda s: None)
     lines: list[str] = []
     result = train(cfg(200, resume=str(tmp_path / LATEST), change_task=True), SMALL,
                    new_task, env_fn=PointGoal, log=lines.append)
     assert "the task changed on resume: time_limit_factor 3.0 -> 2.0" in lines
     assert result.best_metrics is not None and result.best_metrics["step"] == 200
+
 
 class Stuck(Recorder):
     """A Recorder whose info reports coverage that grows only in the first two steps."""
@@ -327,7 +328,8 @@ def test_cli_bad_checkpoints_are_one_line_errors(tmp_path: Path, kind: str) -> N
 
 @pytest.mark.parametrize("args, fragment", [
     (["--buffer-size", str(10**12)], "replay buffer capacity 1000000000000"),
-    (["--gamma", "1.5"], "gamma=1.5"), (["--eval-episodes", "0"], "eval_episodes=0")])
+    (["--gamma", "1.5"], "gamma=1.5"), (["--eval-episodes", "0"], "eval_episodes=0"),
+    (["--change-task"], "change_task=True needs resume")])
 def test_cli_bad_settings_are_one_line_errors(tmp_path: Path, args: list[str],
                                               fragment: str) -> None:
     assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", tmp_path, *args), fragment)
@@ -393,3 +395,6 @@ def test_cli_trains_on_mjcoverage_and_refuses_other_env_args(tmp_path: Path) -> 
             in r.stdout)
     ck = checkpoint.load(tmp_path / LATEST)
     assert ck["counters"]["step"] == 350 and ck["env_kwargs"]["stall_limit"] == 50
+    assert_one_line_error(cli("--resume", tmp_path / LATEST, "--time-limit-factor", "3",
+                              "--total-steps", "400"),  # the last --change-task is not kept
+                          "incompatible", "time_limit_factor=2.0 in the checkpoint, 3.0 here")
