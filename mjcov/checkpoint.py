@@ -133,7 +133,8 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
         raise CheckpointError(f"{path}: incompatible checkpoint: trained on env "
                               f"{ckpt['env_id']!r}, not {env_id!r}")
     saved = ckpt["env_kwargs"]
-    for key in env_differences(saved, env_kwargs, env_keys):
+    if differ := env_differences(saved, env_kwargs, env_keys):
+        key = differ[0]
         raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
                               f"{saved.get(key)!r} in the checkpoint, "
                               f"{env_kwargs.get(key)!r} here")

@@ -14,6 +14,11 @@ import mjcov
 from mjcov.config import check_range
 
 
+INVOCATION_ONLY = ("resume", "change_task")
+"""TrainConfig fields that describe one invocation: a resume takes every other option it
+is not given from the checkpoint's saved config, never these."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """How long and how to train, evaluate and checkpoint."""

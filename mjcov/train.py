@@ -81,7 +81,8 @@ class Trainer:
         self.opts = make_optimisers(self.nets, td3)
         self.dtype = obs_dtype(td3, self.device, self.obs_dim)
         self.step = self.updates = self.episodes = 0
-        self.elapsed, self.best = 0.0, None
+        self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls
+        self._since: float | None = None  # perf_counter() at the start of the current one
         self.run_dir = (Path(cfg.out) if cfg.out else Path(cfg.resume).parent if cfg.resume
                         else runlog.default_run_dir(td3.algo))
         self.losses: dict[str, torch.Tensor] = {}
@@ -102,14 +103,14 @@ class Trainer:
     def run(self) -> TrainResult:
         """Train; evaluate every eval_every steps; save latest.pt at the end or on a signal."""
         self.log(f"run directory: {self.run_dir}")
-        t_start = time.perf_counter()
+        self._since = time.perf_counter()
         try:
             with StopOnSignal() as stop, progress_bar(self.cfg, self.step) as bar:
-                learn = self._loop(stop, bar, t_start)
+                learn = self._loop(stop, bar)
         finally:
             self.env.close()
             self.evaluator.env.close()
-        self.elapsed += time.perf_counter() - t_start
+        self.elapsed, self._since = self._clock(), None
         if self.cfg.save_replay:
             self.log(f"saving the replay buffer ({len(self.replay)} transitions) beside {LATEST}")
         latest = self._save(self.run_dir / LATEST, with_replay=self.cfg.save_replay)
@@ -117,7 +118,7 @@ class Trainer:
         return TrainResult(self.run_dir, self.step, stop.signal, latest, self.best,
                            *learn)
 
-    def _loop(self, stop: StopOnSignal, bar: Any, t_start: float) -> tuple[int, float, float]:
+    def _loop(self, stop: StopOnSignal, bar: Any) -> tuple[int, float, float]:
         """Steps until total_steps or a signal; returns (steps with updates, their wall and
         CPU seconds)."""
         learn_steps, learn_time, learn_cpu = 0, 0.0, 0.0
@@ -133,10 +134,10 @@ class Trainer:
                 learn_cpu += time.process_time() - c0
             bar.update(1)
             if self.step % self.cfg.eval_every == 0:
-                self._evaluate(bar, t_start)
+                self._evaluate(bar)
         last_eval = self.metrics.rows[-1]["step"] if self.metrics.rows else None
         if stop.signal is None and last_eval != self.step:
-            self._evaluate(bar, t_start)  # the final policy is always evaluated
+            self._evaluate(bar)  # the final policy is always evaluated
         return learn_steps, learn_time, learn_cpu
 
     def _title(self) -> str:
@@ -191,27 +192,31 @@ class Trainer:
         if self.tuner is not None:
             self.tuner.record(time.perf_counter() - t0)
 
-    def _evaluate(self, bar: Any, t_start: float) -> None:
+    def _clock(self) -> float:
+        """Wall seconds of training so far, across resumes."""
+        running = 0.0 if self._since is None else time.perf_counter() - self._since
+        return self.elapsed + running
+
+    def _evaluate(self, bar: Any) -> None:
         metrics = self.evaluator(self.act)
-        wall = self.elapsed + time.perf_counter() - t_start
+        wall = self._clock()
         learner = {k: float(v) for k, v in self.losses.items() if k in runlog.LEARNER_COLUMNS}
         self.metrics.append({"step": self.step, "wall_time": wall, **metrics, **learner})
         bar.set_postfix_str(describe(metrics), refresh=False)
         if self.best is None or rank(metrics) > rank(self.best):
             self.best = {"step": self.step, **metrics}
-            self._save(self.run_dir / BEST, with_replay=False, elapsed=wall)
-        self._save(self.run_dir / LATEST, with_replay=False, elapsed=wall)
+            self._save(self.run_dir / BEST, with_replay=False)
+        self._save(self.run_dir / LATEST, with_replay=False)
         if self.cfg.keep_checkpoints:
             kept = self.run_dir / runlog.CHECKPOINTS_DIR
             kept.mkdir(exist_ok=True)
-            self._save(kept / f"step-{self.step}.pt", with_replay=False, elapsed=wall)
+            self._save(kept / f"step-{self.step}.pt", with_replay=False)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
 
     # ----- checkpoints ----------------------------------------------------------------
-    def _save(self, path: Path, with_replay: bool, elapsed: float | None = None) -> Path:
+    def _save(self, path: Path, with_replay: bool) -> Path:
         """Write a checkpoint that --resume continues from (and the replay buffer beside
-        it if asked). ``elapsed``: wall seconds of training so far (default: as of the last
-        resume or exit), so that a run resumed from a mid-run checkpoint keeps its clock."""
+        it if asked), with the run's clock as of now."""
         replay_file = None
         if with_replay:
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
@@ -227,7 +232,7 @@ class Trainer:
             "networks": {n: getattr(self.nets, n).state_dict() for n in NETS},
             "optimisers": {n: getattr(self.opts, n).state_dict() for n in OPTS},
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
-                         "elapsed": self.elapsed if elapsed is None else elapsed},
+                         "elapsed": self._clock()},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
             "best": self.best, "replay_file": replay_file})
 

@@ -20,6 +20,7 @@ from tqdm import tqdm
 import mjcov
 from mjcov import checkpoint
 from mjcov.config import EnvConfig
+from mjcov.runconfig import INVOCATION_ONLY
 
 EVAL_SEED_BASE = 10_000
 """Evaluation episode i resets with seed EVAL_SEED_BASE + i (training never uses these)."""
@@ -228,7 +229,7 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
 
     The run folder defaults to the checkpoint's folder. Explicit env or network options
     that differ from the checkpoint are then refused by the trainer's compatibility check,
-    unless this invocation (never a saved config) says --change-task.
+    unless this invocation says --change-task (runconfig.INVOCATION_ONLY).
     """
     saved = checkpoint.load(cfg.resume)
 
@@ -239,7 +240,7 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
         return type(current)(**kwargs)
 
     train = merged(cfg, saved.get("train_config", {}), {"out": str(Path(cfg.resume).parent)})
-    train = dataclasses.replace(train, resume=cfg.resume, change_task=cfg.change_task)
+    train = dataclasses.replace(train, **{k: getattr(cfg, k) for k in INVOCATION_ONLY})
     agent = merged(td3, saved["td3_config"], {})
     given_env = {k: v for k, v in env_cfg.to_kwargs().items() if k in explicit}
     env = EnvConfig.from_kwargs(**(dict(saved["env_kwargs"]) | given_env))
