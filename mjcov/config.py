@@ -94,7 +94,7 @@ class RewardConfig:
 
 
 POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame_skip",
-               "map_size", "map_scales")
+               "map_size", "map_scales", "open_map")
 """Env arguments a trained policy brings to evaluation and rendering: what it senses and
 what its actions do, and its map size as a default. The rest (obstacles, time limit, goal,
 reward) is the task, which the caller sets: the same for every policy compared."""
@@ -125,6 +125,10 @@ class EnvConfig:
     """Side, in map cells, of each egocentric map crop in the observation."""
     map_scales: tuple[int, ...] = (1, 2, 4, 8)
     """Cells per map cell for each level of the multi-scale maps (powers of two)."""
+    open_map: bool = False
+    """Add a third map channel: 1 where a map cell holds floor the ring saw free and the
+    footprint has not covered yet (max-pooled, so small uncovered islands stay visible at
+    coarse scales). Off in v0's default observation."""
 
     def __post_init__(self) -> None:
         check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)

@@ -11,10 +11,13 @@ import math
 
 import numpy as np
 
-COVERAGE, OBSTACLES = 0, 1
-"""Channels of the multi-scale maps: cells the footprint covered, cells the ring hit."""
+COVERAGE, OBSTACLES, OPEN = 0, 1, 2
+"""Channels of the multi-scale maps: cells the footprint covered, cells the ring hit and
+(optional) floor the ring saw free that is not covered yet."""
 MAP_CHANNELS = ("coverage", "obstacles")
-"""Names of the map channels, in channel order."""
+"""Names of the default map channels, in channel order."""
+OPEN_CHANNEL = "open"
+"""Name of the optional third channel (``open_map``)."""
 
 
 def footprint_cells(x: float, y: float, radius: float, cell: float, n: int) -> list[int]:
@@ -42,6 +45,20 @@ def footprint_offsets(x: float, y: float, radius: float, cell: float,
                 out.append(i * n + j)
                 offsets += (dx, dy)
     return out, offsets
+
+
+def ray_cells(x: float, y: float, dirs: np.ndarray, lengths: np.ndarray, max_length: float,
+              cell: float, n: int) -> np.ndarray:
+    """Flat indices of the cells that rays from (x, y) cross (repeats included): along the unit
+    directions ``dirs`` (k, 2), for ``lengths`` (k,) metres each, sampled every half cell
+    from the start up to ``max_length`` (cells outside the grid dropped). The robot's
+    seen free space, for the planners and for the ``open`` map channel."""
+    t = np.arange(0.0, max_length, 0.5 * cell)
+    keep = t <= lengths[:, None]
+    i = np.floor((x + t * dirs[:, :1])[keep] / cell).astype(np.intp)
+    j = np.floor((y + t * dirs[:, 1:2])[keep] / cell).astype(np.intp)
+    inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+    return i[inside] * n + j[inside]  # no np.unique: it would double the cost
 
 
 class CoverageGrid:
@@ -115,20 +132,29 @@ class MultiScaleMaps:
     Level ``s`` averages s x s fine cells; each level is padded by half a crop so that a
     crop is one slice copy. Outside the arena reads as obstacle, inside as unknown (0):
     the designated area's boundary is part of the task, the obstacles in it are not.
+
+    With ``open_map``, a third channel is 1 where a map cell holds any *open* fine cell
+    (seen free by the ring, neither covered nor sensed as obstacle since): max-pooled, not
+    averaged, so that a small island left uncovered stays visible at the coarse scales.
     """
 
     def __init__(self, grid_size: int, scales: tuple[int, ...], crop: int,
-                 cell_size: float) -> None:
+                 cell_size: float, open_map: bool = False) -> None:
         self.n, self.scales, self.crop, self.pad = grid_size, scales, crop, crop // 2 + 1
+        self.channels = len(MAP_CHANNELS) + bool(open_map)
         self.levels = [self._empty_level(s) for s in scales]
         self.sensed = np.zeros(grid_size * grid_size, dtype=bool)
+        self.open_map = bool(open_map)
+        self.known = np.zeros(grid_size * grid_size, dtype=bool)  # seen, covered or hit
+        self.open = np.zeros(grid_size * grid_size, dtype=bool)
+        self._open_counts = [np.zeros(level.shape[1:], np.int32) for level in self.levels]
         offset = self.pad - crop // 2  # per level: map cell in metres, index offset,
         self._geometry = [(cell_size * s, offset, level.shape[1] - crop, level)  # last start
                           for s, level in zip(scales, self.levels)]
 
     def _empty_level(self, s: int) -> np.ndarray:
         m = -(-self.n // s)
-        level = np.zeros((len(MAP_CHANNELS), m + 2 * self.pad, m + 2 * self.pad), np.float32)
+        level = np.zeros((self.channels, m + 2 * self.pad, m + 2 * self.pad), np.float32)
         inside = np.zeros((m * s,), np.float32)
         inside[: self.n] = 1.0
         frac = inside.reshape(m, s).mean(axis=1)  # share of each block inside the arena
@@ -144,6 +170,12 @@ class MultiScaleMaps:
             for s, level in zip(self.scales, self.levels):
                 level[channel, i // s + pad, j // s + pad] += 1.0 / (s * s)
 
+    def cover(self, cells: list[int]) -> None:
+        """Add newly covered fine cells: the coverage channel, and they are no longer open."""
+        self.add(COVERAGE, cells)
+        if self.open_map:
+            self._close(cells)
+
     def add_obstacle_hits(self, cells: list[int]) -> None:
         """Mark ring-hit cells as sensed obstacles (each cell once)."""
         new = []
@@ -152,6 +184,37 @@ class MultiScaleMaps:
                 self.sensed[k] = True
                 new.append(k)
         self.add(OBSTACLES, new)
+        if self.open_map:
+            self._close(new)
+
+    def see_free(self, cells: np.ndarray) -> None:
+        """Open the fine cells (flat indices, repeats allowed) the ring saw free, unless
+        already known (nothing to do without ``open_map``)."""
+        if not self.open_map:
+            return
+        fresh = np.unique(cells[~self.known[cells]])
+        if fresh.size:
+            self.known[fresh] = True
+            self.open[fresh] = True
+            self._count(fresh.tolist(), 1)
+
+    def _close(self, cells: list[int]) -> None:
+        """The cells are known now (covered or an obstacle): close those that were open."""
+        shut = [k for k in cells if self.open[k]]
+        self.known[cells] = True
+        self.open[shut] = False
+        self._count(shut, -1)
+
+    def _count(self, cells: list[int], delta: int) -> None:
+        """Change the open-cell count of each map cell by ``delta`` per fine cell."""
+        n, pad = self.n, self.pad
+        for k in cells:
+            i, j = divmod(k, n)
+            for s, level, count in zip(self.scales, self.levels, self._open_counts):
+                a, b = i // s + pad, j // s + pad
+                c = count[a, b] + delta
+                count[a, b] = c
+                level[OPEN, a, b] = 1.0 if c > 0 else 0.0
 
     def crops(self, x: float, y: float, out: np.ndarray) -> None:
         """Write the crops centred on (x, y) into ``out`` of shape (levels, channels, S, S)."""

@@ -10,7 +10,7 @@ import numpy as np
 
 from mjcov import worldgen
 from mjcov.config import EnvConfig
-from mjcov.coverage import COVERAGE, MAP_CHANNELS, CoverageGrid, MultiScaleMaps
+from mjcov.coverage import MAP_CHANNELS, CoverageGrid, MultiScaleMaps
 from mjcov.mjcf import build_model, robot_dims
 from mjcov.reward import reward_terms
 from mjcov.sensors import Footprint, Ring
@@ -44,9 +44,11 @@ class CoverageEnv(gym.Env):
       2 pi k / num_rangefinders from the heading, counter-clockwise.
     - ``motion`` (6): forward speed / top speed, yaw rate / top yaw rate, sin and cos of
       the heading (a compass), and the last action.
-    - ``maps`` (len(map_scales), 2, map_size, map_size): crops centred on the robot,
+    - ``maps`` (len(map_scales), 2 or 3, map_size, map_size): crops centred on the robot,
       axis-aligned, of the robot's own maps: channel 0 the covered share of each map cell,
-      channel 1 the sensed-obstacle share (1 outside the arena). Map cell = scale x
+      channel 1 the sensed-obstacle share (1 outside the arena) and, with ``open_map``,
+      channel 2: 1 where the map cell holds any floor cell the ring saw free (up to a cell
+      short of a hit) that is not covered or sensed as obstacle since. Map cell = scale x
       cell_size. The size does not grow with grid_size.
 
     With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070.
@@ -92,7 +94,8 @@ class CoverageEnv(gym.Env):
     A bad value raises ValueError naming the argument and its accepted range.
 
     ## Version History
-    - v0: initial version (the ``frontier_weight`` term added later, off by default).
+    - v0: initial version (added later, off by default: the ``frontier_weight`` term and
+      the ``open_map`` channel).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -124,7 +127,7 @@ class CoverageEnv(gym.Env):
                               cfg.frame_skip)
         n, c = cfg.world.grid_size, cfg.world.cell_size
         self.grid = CoverageGrid(self.layout.reachable)
-        self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size, c)
+        self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size, c, cfg.open_map)
         self.ring = Ring(self.model, self.data, cfg.num_rangefinders, cfg.max_range)
         self.footprint = Footprint(self.model, self.data, self.robot.radius, c, n)
         w, self._area = 2.0 * self.robot.radius, self.layout.reachable_area
@@ -211,10 +214,11 @@ class CoverageEnv(gym.Env):
         """Footprint and ring rays; update the grid, the maps and the observation."""
         cfg, x, y, yaw = self.config, *self._pose
         n, c = cfg.world.grid_size, cfg.world.cell_size
-        new = self.grid.mark(self.footprint.cast(x, y))
-        self.maps.add(COVERAGE, new)
+        self.maps.cover(self.grid.mark(self.footprint.cast(x, y)))
         self.ranges, origin = self.ring.cast()
         self.maps.add_obstacle_hits(self.ring.hit_cells(self.ranges, origin, c, n))
+        if cfg.open_map:
+            self.maps.see_free(self.ring.free_cells(self.ranges, origin, c, n))
         lay, obs = self.obs_layout, self._obs
         inv = 1.0 / cfg.max_range
         speed, yaw_rate = self.sim.velocity(yaw)
@@ -250,7 +254,8 @@ class CoverageEnv(gym.Env):
 def _obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
     """Name -> (start, stop, shape) of each part of the flat observation."""
     shapes = {"ranges": (cfg.num_rangefinders,), "motion": (len(MOTION_FEATURES),),
-              "maps": (len(cfg.map_scales), len(MAP_CHANNELS), cfg.map_size, cfg.map_size)}
+              "maps": (len(cfg.map_scales), len(MAP_CHANNELS) + cfg.open_map, cfg.map_size,
+                       cfg.map_size)}
     layout, start = {}, 0
     for name, shape in shapes.items():
         stop = start + math.prod(shape)

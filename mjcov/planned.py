@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from mjcov.controller import TrackerConfig, track
+from mjcov.coverage import ray_cells
 from mjcov.policies import PLANNER_NAMES, make_planner
 from mjcov.policies.grid import MapView
 from mjcov.rollout import register_policy
@@ -30,18 +31,14 @@ class FreeSpaceMap:
         self.n, self.cell, self.max_range = grid_size, cell, max_range
         self.free = np.zeros((grid_size, grid_size), dtype=bool)
         self.angles = 2.0 * np.pi * np.arange(num_rays) / num_rays
-        self.samples = np.arange(0.0, max_range, cell / 2)
 
     def update(self, x: float, y: float, yaw: float, ranges: np.ndarray) -> None:
         """Mark the cells along every ray, up to FREE_MARGIN short of its hit."""
         a = yaw + self.angles
         reach = np.minimum(ranges, self.max_range) - FREE_MARGIN
-        t = self.samples[None, :]
-        keep = t <= reach[:, None]
-        ix = np.floor((x + t * np.cos(a)[:, None]) / self.cell).astype(np.int64)[keep]
-        iy = np.floor((y + t * np.sin(a)[:, None]) / self.cell).astype(np.int64)[keep]
-        inside = (ix >= 0) & (ix < self.n) & (iy >= 0) & (iy < self.n)
-        self.free[ix[inside], iy[inside]] = True
+        dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
+        cells = ray_cells(x, y, dirs, reach, self.max_range, self.cell, self.n)
+        self.free.ravel()[cells] = True
 
 
 class PlannerPolicy:

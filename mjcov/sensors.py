@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from mjcov import names
-from mjcov.coverage import footprint_offsets
+from mjcov.coverage import footprint_offsets, ray_cells
 
 FOOTPRINT_EYE_HEIGHT = 1.0
 """Height in metres of the point the footprint rays start from."""
@@ -72,6 +72,17 @@ class Ring:
             if 0 <= i < n and 0 <= j < n:
                 out.append(i * n + j)
         return out
+
+
+    def free_cells(self, ranges: list[float], origin: list[float], cell: float,
+                   n: int) -> np.ndarray:
+        """Flat indices of the grid cells the rays crossed in free space: up to one cell
+        short of each hit (a cell the hit may share with the obstacle), all the way when
+        nothing was hit. Call after ``cast``, whose ray directions it reads."""
+        r = np.asarray(ranges)
+        lengths = np.where(r < self.max_range, r - cell, r)
+        return ray_cells(origin[0], origin[1], self._vec3[:, :2], lengths, self.max_range,
+                         cell, n)
 
 
 class Footprint:

@@ -11,6 +11,7 @@ prints a table and JSON.
     python scripts/bench_env.py            # full run, about 2 minutes on 2 cores
     python scripts/bench_env.py --quick    # smoke run
     python scripts/bench_env.py --vector-only   # the vector env against one env only
+    python scripts/bench_env.py --grids 40 --env open_map=true   # with the open channel
 """
 
 from __future__ import annotations
@@ -92,6 +93,18 @@ def time_vector(num_envs: int, steps: int, seed: int, warmup: int = 50) -> dict[
     return {"single_sps": one, "vector_sps": vec, "vector_over_single": vec / one}
 
 
+def env_arg(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` with a JSON value (``open_map=true``, ``map_scales=[1,2,4]``)."""
+    key, sep, value = text.partition("=")
+    try:
+        if not sep:
+            raise ValueError
+        return key, json.loads(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--env {text!r}: expected KEY=VALUE with a JSON "
+                                         f"value, e.g. open_map=true") from None
+
+
 def median_of(fn, reps: int, *args) -> dict[str, float]:
     runs = [fn(*args, seed) for seed in range(reps)]
     return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
@@ -117,6 +130,9 @@ def main() -> None:
                         "PYTHONPATH=OTHER_CHECKOUT python scripts/bench_env.py ...)")
     p.add_argument("--vector-only", action="store_true",
                    help="only the vector env against one env (no per-grid table)")
+    p.add_argument("--env", type=env_arg, action="append", default=[], metavar="KEY=VALUE",
+                   help="an env argument for the per-grid table, JSON value (repeatable), "
+                        "e.g. --env open_map=true --env map_size=6")
     a = p.parse_args()
     reps, steps = (3, 200) if a.quick else (a.reps, a.steps)
     vsteps = 400 if a.quick else a.vector_steps
@@ -130,7 +146,8 @@ def main() -> None:
     rows = []
     for obstacles in a.obstacles:
         for g in a.grids:
-            kwargs = {"grid_size": g} | ({"num_obstacles": 4} if obstacles == "equal" else {})
+            kwargs = ({"grid_size": g} | ({"num_obstacles": 4} if obstacles == "equal" else {})
+                      | dict(a.env))
             r = median_of(time_env_and_raw, reps, kwargs, steps)
             n = CoverageEnv(**kwargs).config.world.obstacle_count
             rows.append({"grid_size": g, "obstacles": obstacles, "num_obstacles": n,
@@ -155,7 +172,8 @@ def main() -> None:
         print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
               f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
     print(json.dumps({"machine": platform.processor() or platform.machine(),
-                      "reps": reps, "steps": steps, "rows": rows, "summary": summary}))
+                      "reps": reps, "steps": steps, "env": dict(a.env), "rows": rows,
+                      "summary": summary}))
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from mjcov.coverage import COVERAGE, OBSTACLES, CoverageGrid, MultiScaleMaps, footprint_cells
+from mjcov.coverage import (COVERAGE, OBSTACLES, OPEN, CoverageGrid, MultiScaleMaps,
+                            footprint_cells, ray_cells)
 
 
 def test_footprint_cells_disc_at_a_cell_centre():
@@ -111,3 +112,43 @@ def test_nearest_uncovered_hand_computed():
     assert grid.nearest_uncovered(0.5, 0.5, 1.0) == pytest.approx(2.0)  # (0,2) or (2,0)
     grid.mark([k for k in range(9) if k != 4])  # all reachable cells covered
     assert grid.nearest_uncovered(0.5, 0.5, 1.0) == 0.0
+
+
+def test_ray_cells_samples_every_half_cell_and_drops_cells_outside():
+    dirs = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    # from (0.03, 0.03), cells 0.1: +x for 0.22 m samples x = .03 .08 .13 .18 .23 (cells
+    # 0, 1, 2 along x); +y for 0.06 m samples y = .03 .08 (cell 0); -x leaves the grid
+    cells = ray_cells(0.03, 0.03, dirs, np.array([0.22, 0.06, 0.5]), 2.0, 0.1, 4)
+    assert sorted(set(cells.tolist())) == [0, 4, 8]
+    # max_length bounds every ray; a negative length samples nothing
+    cells = ray_cells(0.03, 0.03, dirs[:1], np.array([5.0]), 0.1, 0.1, 4)
+    assert sorted(set(cells.tolist())) == [0]
+    assert ray_cells(0.03, 0.03, dirs[:1], np.array([-0.1]), 2.0, 0.1, 4).size == 0
+
+
+def test_open_channel_is_max_pooled_and_closes_on_cover_and_hits():
+    maps = MultiScaleMaps(grid_size=4, scales=(1, 2), crop=4, cell_size=0.1, open_map=True)
+    fine, coarse, pad = maps.levels[0], maps.levels[1], maps.pad
+    assert fine.shape[0] == 3
+    maps.see_free(np.array([0, 1, 1, 5]))  # cells (0,0), (0,1) twice, (1,1)
+    assert fine[OPEN, pad:pad + 2, pad:pad + 2].tolist() == [[1, 1], [0, 1]]
+    assert coarse[OPEN, pad, pad] == 1.0    # any open cell, not the share (0.75)
+    maps.cover([0, 1])
+    assert fine[OPEN, pad, pad] == 0.0 and fine[OPEN, pad, pad + 1] == 0.0
+    assert coarse[OPEN, pad, pad] == 1.0    # cell (1, 1) is still open
+    maps.add_obstacle_hits([5])
+    assert coarse[OPEN, pad, pad] == 0.0
+    maps.see_free(np.array([0, 1, 5]))      # known cells never reopen
+    assert not maps.open.any() and coarse[OPEN].sum() == 0.0
+    maps.cover([2])                         # covered before it was seen: never opens
+    maps.see_free(np.array([2]))
+    assert not maps.open.any()
+    assert fine[COVERAGE, pad, pad + 2] == 1.0
+
+
+def test_default_maps_have_two_channels():
+    maps = MultiScaleMaps(grid_size=4, scales=(1,), crop=4, cell_size=0.1)
+    assert maps.levels[0].shape[0] == 2
+    maps.see_free(np.array([0]))
+    maps.cover([0])
+    assert maps.levels[0][COVERAGE, maps.pad, maps.pad] == 1.0

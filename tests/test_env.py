@@ -277,3 +277,29 @@ def test_stall_limit_truncates_a_robot_that_covers_nothing_new():
 def test_bad_stall_limit_is_rejected_at_make():
     with pytest.raises(ValueError, match="stall_limit"):
         make(stall_limit=0)
+
+
+def test_open_map_channel_is_the_seen_floor_not_covered_yet_max_pooled():
+    env = make(open_map=True, map_size=6, map_scales=(1, 2, 4, 8, 16)).unwrapped
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == (16 + 6 + 5 * 3 * 6 * 6,)
+    assert env.obs_layout["maps"][2] == (5, 3, 6, 6)
+    maps, occupancy = env.maps, env.layout.occupancy.ravel()
+    actions = np.repeat(np.random.default_rng(0).uniform(-1, 1, (40, 2)), 10, axis=0)
+    for a in actions:
+        env.step(a)
+        assert not (maps.open & env.grid.covered).any()
+    # the ring saw much floor; hardly any of it lies in a box (a ray grazing a corner)
+    assert maps.open.sum() > 100
+    assert (maps.open & occupancy).sum() <= 0.02 * maps.open.sum() + 2
+    fine = maps.open.reshape(40, 40)
+    for s, level in zip(maps.scales, maps.levels):  # each map cell: any open fine cell
+        k = -(-40 // s)
+        blocks = np.zeros((k * s, k * s), bool)
+        blocks[:40, :40] = fine
+        want = blocks.reshape(k, s, k, s).any(axis=(1, 3))
+        got = level[2, maps.pad:maps.pad + k, maps.pad:maps.pad + k]
+        np.testing.assert_array_equal(got, want.astype(np.float32))
+    a, b, shape = env.obs_layout["maps"]
+    crops = env._obs[a:b].reshape(shape)
+    assert crops[-1, 2].max() == 1.0  # the coarsest crop sees the whole arena

@@ -197,6 +197,23 @@ def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) ->
     assert result.best_metrics is not None and result.best_metrics["step"] == 200
 
 
+def test_resume_of_a_checkpoint_older_than_an_env_argument(tmp_path: Path) -> None:
+    """A checkpoint written before an env argument existed (open_map) ran with its default."""
+    def cfg(steps: int) -> TrainConfig:
+        return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
+                           eval_episodes=1, buffer_size=500, out=str(tmp_path),
+                           resume=str(tmp_path / LATEST) if steps > 100 else None, **QUIET)
+    train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    ck = checkpoint.load(tmp_path / LATEST)
+    del ck["env_kwargs"]["open_map"]
+    checkpoint.save(tmp_path / LATEST, ck)
+    with pytest.raises(checkpoint.CheckpointError, match="open_map=False in the checkpoint"):
+        Trainer(cfg(200), SMALL, EnvConfig(open_map=True), env_fn=PointGoal,
+                log=lambda s: None)
+    train(cfg(200), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == 200
+
+
 class Stuck(Recorder):
     """A Recorder whose info reports coverage that grows only in the first two steps."""
 
