@@ -126,9 +126,9 @@ class EnvConfig:
     map_scales: tuple[int, ...] = (1, 2, 4, 8)
     """Cells per map cell for each level of the multi-scale maps (powers of two)."""
     open_map: bool = False
-    """Add a third map channel: 1 where a map cell holds floor the ring saw free and the
-    footprint has not covered yet (max-pooled, so small uncovered islands stay visible at
-    coarse scales). Off in v0's default observation."""
+    """Add a third map channel: 1 where a map cell holds floor the ring saw free that has
+    been neither covered nor sensed as obstacle since (max-pooled, so small uncovered
+    islands stay visible at coarse scales). Off in v0's default observation."""
 
     def __post_init__(self) -> None:
         check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)
@@ -146,6 +146,8 @@ class EnvConfig:
             raise ValueError(f"map_scales={scales!r} must be powers of two >= 1")
         if list(scales) != sorted(set(scales)):
             raise ValueError(f"map_scales={scales!r} must be strictly increasing")
+        if not isinstance(self.open_map, bool):
+            raise ValueError(f"open_map={self.open_map!r} must be True or False")
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> "EnvConfig":

@@ -20,6 +20,11 @@ OPEN_CHANNEL = "open"
 """Name of the optional third channel (``open_map``)."""
 
 
+def map_channels(open_map: bool) -> tuple[str, ...]:
+    """Names of the map channels, in channel order, with or without the open channel."""
+    return (*MAP_CHANNELS, OPEN_CHANNEL) if open_map else MAP_CHANNELS
+
+
 def footprint_cells(x: float, y: float, radius: float, cell: float, n: int) -> list[int]:
     """Flat indices ``ix * n + iy`` of the cells whose centre lies within ``radius`` of (x, y).
 
@@ -54,7 +59,7 @@ def ray_cells(x: float, y: float, dirs: np.ndarray, lengths: np.ndarray, max_len
     from the start up to ``max_length`` (cells outside the grid dropped). The robot's
     seen free space, for the planners and for the ``open`` map channel."""
     t = np.arange(0.0, max_length, 0.5 * cell)
-    keep = t <= lengths[:, None]
+    keep = t <= np.asarray(lengths, dtype=float)[:, None]
     i = np.floor((x + t * dirs[:, :1])[keep] / cell).astype(np.intp)
     j = np.floor((y + t * dirs[:, 1:2])[keep] / cell).astype(np.intp)
     inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
@@ -141,13 +146,14 @@ class MultiScaleMaps:
     def __init__(self, grid_size: int, scales: tuple[int, ...], crop: int,
                  cell_size: float, open_map: bool = False) -> None:
         self.n, self.scales, self.crop, self.pad = grid_size, scales, crop, crop // 2 + 1
-        self.channels = len(MAP_CHANNELS) + bool(open_map)
+        self.channels, self.open_map = len(map_channels(open_map)), open_map
         self.levels = [self._empty_level(s) for s in scales]
         self.sensed = np.zeros(grid_size * grid_size, dtype=bool)
-        self.open_map = bool(open_map)
-        self.known = np.zeros(grid_size * grid_size, dtype=bool)  # seen, covered or hit
-        self.open = np.zeros(grid_size * grid_size, dtype=bool)
-        self._open_counts = [np.zeros(level.shape[1:], np.int32) for level in self.levels]
+        cells = grid_size * grid_size if open_map else 0
+        self.known = np.zeros(cells, dtype=bool)  # seen free, covered or hit: never opens
+        self.open = np.zeros(cells, dtype=bool)
+        self._open_counts = [np.zeros(level.shape[1:], np.int32) for level in self.levels
+                             if open_map]
         offset = self.pad - crop // 2  # per level: map cell in metres, index offset,
         self._geometry = [(cell_size * s, offset, level.shape[1] - crop, level)  # last start
                           for s, level in zip(scales, self.levels)]
@@ -192,6 +198,7 @@ class MultiScaleMaps:
         already known (nothing to do without ``open_map``)."""
         if not self.open_map:
             return
+        cells = np.asarray(cells, dtype=np.intp)
         fresh = np.unique(cells[~self.known[cells]])
         if fresh.size:
             self.known[fresh] = True

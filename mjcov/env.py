@@ -10,7 +10,7 @@ import numpy as np
 
 from mjcov import worldgen
 from mjcov.config import EnvConfig
-from mjcov.coverage import MAP_CHANNELS, CoverageGrid, MultiScaleMaps
+from mjcov.coverage import CoverageGrid, MultiScaleMaps, map_channels
 from mjcov.mjcf import build_model, robot_dims
 from mjcov.reward import reward_terms
 from mjcov.sensors import Footprint, Ring
@@ -51,7 +51,8 @@ class CoverageEnv(gym.Env):
       short of a hit) that is not covered or sensed as obstacle since. Map cell = scale x
       cell_size. The size does not grow with grid_size.
 
-    With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070.
+    With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070; ``open_map`` adds
+    len(map_scales) * map_size**2.
 
     ## Rewards
     The paper's equation (1) plus a collision term, each in ``info`` as ``reward_<name>``
@@ -254,7 +255,7 @@ class CoverageEnv(gym.Env):
 def _obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
     """Name -> (start, stop, shape) of each part of the flat observation."""
     shapes = {"ranges": (cfg.num_rangefinders,), "motion": (len(MOTION_FEATURES),),
-              "maps": (len(cfg.map_scales), len(MAP_CHANNELS) + cfg.open_map, cfg.map_size,
+              "maps": (len(cfg.map_scales), len(map_channels(cfg.open_map)), cfg.map_size,
                        cfg.map_size)}
     layout, start = {}, 0
     for name, shape in shapes.items():

@@ -38,7 +38,7 @@ class FreeSpaceMap:
         reach = np.minimum(ranges, self.max_range) - FREE_MARGIN
         dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
         cells = ray_cells(x, y, dirs, reach, self.max_range, self.cell, self.n)
-        self.free.ravel()[cells] = True
+        self.free.flat[cells] = True
 
 
 class PlannerPolicy:

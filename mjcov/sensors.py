@@ -73,12 +73,12 @@ class Ring:
                 out.append(i * n + j)
         return out
 
-
     def free_cells(self, ranges: list[float], origin: list[float], cell: float,
                    n: int) -> np.ndarray:
         """Flat indices of the grid cells the rays crossed in free space: up to one cell
-        short of each hit (a cell the hit may share with the obstacle), all the way when
-        nothing was hit. Call after ``cast``, whose ray directions it reads."""
+        short of each hit, all the way when nothing was hit. (On a diagonal ray that can
+        still reach the hit's own cell; the maps mark hits first, so it never opens.)
+        Call after ``cast``, whose ray directions it reads."""
         r = np.asarray(ranges)
         lengths = np.where(r < self.max_range, r - cell, r)
         return ray_cells(origin[0], origin[1], self._vec3[:, :2], lengths, self.max_range,

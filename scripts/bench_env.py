@@ -96,6 +96,9 @@ def time_vector(num_envs: int, steps: int, seed: int, warmup: int = 50) -> dict[
 def env_arg(text: str) -> tuple[str, object]:
     """``KEY=VALUE`` with a JSON value (``open_map=true``, ``map_scales=[1,2,4]``)."""
     key, sep, value = text.partition("=")
+    if key in ("grid_size", "num_obstacles"):
+        raise argparse.ArgumentTypeError(f"--env {text!r}: set {key} with --grids or "
+                                         f"--obstacles, not --env")
     try:
         if not sep:
             raise ValueError

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from mjcov.planned import FREE_MARGIN, FreeSpaceMap
 from mjcov.policies import KNOWN_MAP_PLANNERS, PLANNER_NAMES, MapView, make_planner
 from mjcov.policies.aco import ACOPlanner
 from mjcov.policies.astar import astar, distances, nearest
@@ -358,3 +359,30 @@ def test_planners_cover_every_cell_of_the_six_by_six_grid() -> None:
         result = drive(name, world, max_steps=2000)
         missed = world.reachable & ~world.covered
         assert result["done"] and not (missed & ~corners).any(), (name, np.argwhere(missed))
+
+
+def _free_cells_before_ray_cells(grid: int, cell: float, rays: int, max_range: float,
+                                 x: float, y: float, yaw: float, ranges: np.ndarray) -> np.ndarray:
+    """FreeSpaceMap.update as it was written before it used coverage.ray_cells."""
+    free = np.zeros((grid, grid), dtype=bool)
+    a = yaw + 2.0 * np.pi * np.arange(rays) / rays
+    reach = np.minimum(ranges, max_range) - FREE_MARGIN
+    t = np.arange(0.0, max_range, cell / 2)[None, :]
+    keep = t <= reach[:, None]
+    ix = np.floor((x + t * np.cos(a)[:, None]) / cell).astype(np.int64)[keep]
+    iy = np.floor((y + t * np.sin(a)[:, None]) / cell).astype(np.int64)[keep]
+    inside = (ix >= 0) & (ix < grid) & (iy >= 0) & (iy < grid)
+    free[ix[inside], iy[inside]] = True
+    return free
+
+
+def test_free_space_map_marks_the_same_cells_as_before():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        grid, rays, max_range = int(rng.integers(10, 60)), int(rng.integers(4, 33)), 2.0
+        fsm = FreeSpaceMap(grid, 0.1, rays, max_range)
+        x, y = rng.uniform(-0.5, grid * 0.1 + 0.5, 2)  # some poses outside the grid
+        yaw, ranges = rng.uniform(-np.pi, np.pi), rng.uniform(0.0, 2.5, rays)
+        fsm.update(x, y, yaw, ranges)
+        want = _free_cells_before_ray_cells(grid, 0.1, rays, max_range, x, y, yaw, ranges)
+        np.testing.assert_array_equal(fsm.free, want)
