@@ -14,15 +14,13 @@ import numpy as np
 COVERAGE, OBSTACLES, OPEN = 0, 1, 2
 """Channels of the multi-scale maps: cells the footprint covered, cells the ring hit and
 (optional) floor the ring saw free that is not covered yet."""
-MAP_CHANNELS = ("coverage", "obstacles")
-"""Names of the default map channels, in channel order."""
-OPEN_CHANNEL = "open"
-"""Name of the optional third channel (``open_map``)."""
+MAP_CHANNELS = ("coverage", "obstacles", "open")
+"""Names of the map channels, in channel order (the last only with ``open_map``)."""
 
 
 def map_channels(open_map: bool) -> tuple[str, ...]:
-    """Names of the map channels, in channel order, with or without the open channel."""
-    return (*MAP_CHANNELS, OPEN_CHANNEL) if open_map else MAP_CHANNELS
+    """Names of the map channels in use, with or without the open channel."""
+    return MAP_CHANNELS if open_map else MAP_CHANNELS[:OPEN]
 
 
 def footprint_cells(x: float, y: float, radius: float, cell: float, n: int) -> list[int]:
@@ -146,7 +144,7 @@ class MultiScaleMaps:
     def __init__(self, grid_size: int, scales: tuple[int, ...], crop: int,
                  cell_size: float, open_map: bool = False) -> None:
         self.n, self.scales, self.crop, self.pad = grid_size, scales, crop, crop // 2 + 1
-        self.channels, self.open_map = len(map_channels(open_map)), open_map
+        self.open_map = open_map
         self.levels = [self._empty_level(s) for s in scales]
         self.sensed = np.zeros(grid_size * grid_size, dtype=bool)
         cells = grid_size * grid_size if open_map else 0
@@ -160,7 +158,7 @@ class MultiScaleMaps:
 
     def _empty_level(self, s: int) -> np.ndarray:
         m = -(-self.n // s)
-        level = np.zeros((self.channels, m + 2 * self.pad, m + 2 * self.pad), np.float32)
+        level = np.zeros((len(map_channels(self.open_map)), m + 2 * self.pad, m + 2 * self.pad), np.float32)
         inside = np.zeros((m * s,), np.float32)
         inside[: self.n] = 1.0
         frac = inside.reshape(m, s).mean(axis=1)  # share of each block inside the arena
@@ -168,7 +166,7 @@ class MultiScaleMaps:
         level[OBSTACLES, self.pad:self.pad + m, self.pad:self.pad + m] = 1.0 - np.outer(frac, frac)
         return level
 
-    def add(self, channel: int, cells: list[int]) -> None:
+    def _add(self, channel: int, cells: list[int]) -> None:
         """Add newly marked fine cells (flat indices) to every level of ``channel``."""
         n, pad = self.n, self.pad
         for k in cells:
@@ -178,7 +176,7 @@ class MultiScaleMaps:
 
     def cover(self, cells: list[int]) -> None:
         """Add newly covered fine cells: the coverage channel, and they are no longer open."""
-        self.add(COVERAGE, cells)
+        self._add(COVERAGE, cells)
         if self.open_map:
             self._close(cells)
 
@@ -189,7 +187,7 @@ class MultiScaleMaps:
             if not self.sensed[k]:
                 self.sensed[k] = True
                 new.append(k)
-        self.add(OBSTACLES, new)
+        self._add(OBSTACLES, new)
         if self.open_map:
             self._close(new)
 

@@ -49,7 +49,7 @@ def test_coverage_never_exceeds_one():
 
 def test_multiscale_levels_average_blocks():
     maps = MultiScaleMaps(grid_size=4, scales=(1, 2), crop=4, cell_size=0.1)
-    maps.add(COVERAGE, [0, 1, 4])        # cells (0,0), (0,1), (1,0)
+    maps.cover([0, 1, 4])                # cells (0,0), (0,1), (1,0)
     pad = maps.pad
     assert maps.levels[0][COVERAGE, pad, pad] == 1.0
     assert maps.levels[1][COVERAGE, pad, pad] == pytest.approx(0.75)
@@ -76,7 +76,7 @@ def test_obstacle_hits_marked_once():
 
 def test_crop_is_centred_on_the_robot():
     maps = MultiScaleMaps(grid_size=8, scales=(1,), crop=4, cell_size=0.1)
-    maps.add(COVERAGE, [3 * 8 + 5])      # cell (3, 5)
+    maps.cover([3 * 8 + 5])              # cell (3, 5)
     out = np.zeros((1, 2, 4, 4), np.float32)
     maps.crops(0.35, 0.55, out)     # robot in cell (3, 5): crop rows 1..4, cols 3..6
     assert out[0, COVERAGE].sum() == 1.0 and out[0, COVERAGE, 2, 2] == 1.0
