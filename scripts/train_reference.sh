@@ -76,17 +76,19 @@ for stop in $RESUME_AT "$STEPS"; do  # each stop must be past the one before
 done
 resume=()  # after "$@": a --resume given here starts the first segment only
 for stop in $RESUME_AT "$STEPS"; do
+  status=0
   mjcov-train --algo "$ALGO" --seed "$SEED" --out "$OUT" --total-steps "$stop" \
     --learning-starts 5000 --utd-ratio 0.25 --eval-every 25000 --eval-episodes 5 \
     --buffer-size 300000 --time-limit-factor 1.0 --num-threads 1 \
     --alpha 0 --area-weight 50 --time-penalty 0.05 --collision-penalty 0.1 \
     --collision-onset-penalty 1.0 --stall-limit "$STALL" --keep-checkpoints \
-    ${MAP_ARGS[@]+"${MAP_ARGS[@]}"} "$@" ${resume[@]+"${resume[@]}"}
+    ${MAP_ARGS[@]+"${MAP_ARGS[@]}"} "$@" ${resume[@]+"${resume[@]}"} || status=$?
+  if [ "$status" -ne 0 ] && [ "$status" -lt 128 ]; then exit "$status"; fi  # not a signal
   reached=$(python -c 'import sys; from mjcov import checkpoint
 print(checkpoint.load(sys.argv[1])["counters"]["step"])' "$OUT/latest.pt")
-  if [ "$reached" -lt "$stop" ]; then  # mjcov-train exits 0 when stopped by a signal
+  if [ "$status" -ne 0 ] || [ "$reached" -lt "$stop" ]; then  # stopped by a signal
     echo "train_reference.sh: the run stopped at step $reached before $stop; continue it with --resume $OUT/latest.pt" >&2
-    exit 1
+    exit $((status ? status : 1))
   fi
   resume=(--resume "$OUT/latest.pt")  # the next segment continues this one
 done

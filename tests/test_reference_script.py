@@ -60,3 +60,18 @@ def test_bad_settings_are_one_line_errors(tmp_path: Path, env: dict[str, str],
     assert r.returncode == 2 and len(lines) == 1, r.stderr
     assert lines[0].startswith("train_reference.sh: ") and message in lines[0], lines[0]
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("status", [143, 130, 2])
+def test_a_stopped_segment_ends_the_script_with_its_status(tmp_path: Path, status: int) -> None:
+    """A signal (128 + N) stops the script with a hint to resume; another failure passes through."""
+    assert run(tmp_path / "run", *TINY, STEPS="100", MAPS="4").returncode == 0
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "mjcov-train").write_text(f"#!/bin/sh\nexit {status}\n")
+    (fake / "mjcov-train").chmod(0o755)
+    path = f"{fake}{os.pathsep}{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"
+    r = run(tmp_path / "run", *TINY, STEPS="300", RESUME_AT="200", MAPS="4", PATH=path)
+    assert r.returncode == status, r.stderr
+    hint = "the run stopped at step 100 before 200; continue it with --resume"
+    assert (hint in r.stderr) == (status >= 128), r.stderr

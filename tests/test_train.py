@@ -362,7 +362,7 @@ def test_cli_signal_saves_latest_and_resume_continues(tmp_path: Path, sig: signa
     time.sleep(2.0)
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 128 + sig.value, err  # a stopped run is not a success
     assert f"stopped by {sig.name}" in out and str(tmp_path / LATEST) in out
     step = checkpoint.load(tmp_path / LATEST)["counters"]["step"]
     assert 0 < step < 1_000_000

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -21,7 +22,8 @@ def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG, description="Train a TD3 (or DDPG) coverage policy. Writes config.json, "
         "metrics.csv, curves.png, latest.pt and best.pt into the run folder (--out). "
-        "Ctrl-C or SIGTERM saves latest.pt; --resume continues from it.")
+        "Ctrl-C or SIGTERM saves latest.pt and exits with 128 + the signal's number (130, 143); "
+        "--resume continues from it.")
     add_config_args(parser, TrainConfig, "training")
     add_config_args(parser, TD3Config, "TD3")
     add_config_args(parser, EnvConfig, "environment")
@@ -65,12 +67,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # a second Ctrl-C while the first one's save was running
         print(f"{PROG}: interrupted again; stopped without saving", file=sys.stderr)
         return 130
-    if result.interrupted:
+    if result.interrupted:  # 128 + the signal's number, as a shell reports it: not a success
         print(f"stopped by {result.interrupted} at step {result.step}: saved {result.latest}; "
               f"continue with: {PROG} --resume {result.latest}")
-    else:
-        print(f"done: {result.step} steps; run in {result.run_dir} (latest: {result.latest}, "
-              f"best eval: {_describe(result.best_metrics)})")
+        return 128 + signal.Signals[result.interrupted].value
+    print(f"done: {result.step} steps; run in {result.run_dir} (latest: {result.latest}, "
+          f"best eval: {_describe(result.best_metrics)})")
     return 0
 
 
