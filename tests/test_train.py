@@ -374,20 +374,11 @@ def test_cli_signal_saves_latest_and_resume_continues(tmp_path: Path, sig: signa
     assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == step + 100
 
 
-def _has_env() -> bool:
-    try:
-        import mjcov.env  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 MJCOV = ["--grid-size", "40", "--total-steps", "300", "--learning-starts", "100",
          "--eval-every", "150", "--eval-episodes", "1", "--eval-max-steps", "50",
          "--buffer-size", "1000", "--hidden-sizes", "64", "64", "--no-progress"]
 
 
-@pytest.mark.skipif(not _has_env(), reason="mjcov.env is not written yet")
 def test_cli_trains_on_mjcoverage_and_refuses_other_env_args(tmp_path: Path) -> None:
     r = cli(*MJCOV, "--out", tmp_path)
     assert r.returncode == 0, r.stderr
