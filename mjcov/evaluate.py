@@ -19,6 +19,7 @@ from typing import Any, Literal
 
 from mjcov.atomic import atomic_write_text
 from mjcov.config import check_range
+from mjcov.machine import describe_machine
 
 RESULTS_JSON = "results.json"
 """File of the per-episode records in the output directory."""
@@ -26,7 +27,7 @@ LOCK_FILE = ".mjcov-eval.lock"
 """Lock file in the output directory, held while an evaluation writes there."""
 EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage", "path_length_m",
                   "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
-                  "t99_steps", "lower_bound_m", "length_ratio", "terminated")
+                  "t99_steps", "lower_bound_m", "length_ratio", "terminated", "machine")
 """Keys of every episode record."""
 CURVE_POINTS = 60
 """Points kept of each episode's coverage-against-path-length curve."""
@@ -137,7 +138,7 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
             "collisions": info["collisions"], "t90_steps": first_step(steps_cov, 0.90),
             "t99_steps": first_step(steps_cov, 0.99), "lower_bound_m": lower,
             "length_ratio": info["path_length"] / lower if lower > 0 else math.nan,
-            "terminated": bool(terminated),
+            "terminated": bool(terminated), "machine": describe_machine(),
             "curve": [[s, round(c, 5), round(p, 4)] for s, c, p in keep]}
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections import defaultdict
+from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any, Literal
 
@@ -82,9 +82,17 @@ def _cell(rows: list[dict[str, Any]], key: str, decimals: int) -> str:
     return text + (f" ({missing} not reached)" if missing else "")
 
 
+def machines(records: list[dict[str, Any]]) -> str:
+    """The machines the episodes ran on, most episodes first ("unrecorded" before the field)."""
+    counts = Counter(r.get("machine", "unrecorded") for r in records)
+    if len(counts) == 1:
+        return next(iter(counts))
+    return "; ".join(f"{name} ({n} episode{'s' * (n != 1)})" for name, n in counts.most_common())
+
+
 def results_markdown(records: list[dict[str, Any]], cell_size: float) -> str:
     """One table per grid size: the paper's three columns, then ours."""
-    lines = ["# Evaluation results", ""]
+    lines = ["# Evaluation results", "", f"Measured on: {machines(records)}.", ""]
     for grid in sorted({r["grid_size"] for r in records}):
         rows = {p: rs for (g, p), rs in group(records).items() if g == grid}
         n = max(len(rs) for rs in rows.values())

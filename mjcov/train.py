@@ -23,6 +23,7 @@ import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
 from mjcov.config import POLICY_ARGS, EnvConfig
+from mjcov.machine import describe_machine
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import TrainConfig, TrainResult
@@ -97,7 +98,7 @@ class Trainer:
                 "obs_dim": self.obs_dim, "act_dim": self.act_dim, "device": str(self.device),
                 "obs_matmul_dtype": str(self.dtype),
                 "torch_threads": "auto" if self.tuner else torch.get_num_threads(),
-                "mjcov_version": mjcov.__version__}
+                "machine": describe_machine(), "mjcov_version": mjcov.__version__}
 
     # ----- the loop -------------------------------------------------------------------
     def run(self) -> TrainResult:

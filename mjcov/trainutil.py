@@ -41,7 +41,7 @@ def resolve_device(name: str) -> torch.device:
 
 def resolve_threads(n: int) -> int:
     """0 means all the cores this process may use."""
-    from mjcov.vector import usable_cpus
+    from mjcov.machine import usable_cpus
 
     return n if n > 0 else usable_cpus()
 

@@ -12,7 +12,6 @@ Gymnasium's ``make_vec("MjCoverage-v0", num_envs=n)`` builds it.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from typing import Any
 
@@ -22,15 +21,9 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from mjcov.env import CoverageEnv
+from mjcov.machine import usable_cpus
 from mjcov.stepbuffers import InfoSchema, StepBuffers
 from mjcov.worlds import Remote, Worlds, answer, context
-
-
-def usable_cpus() -> int:
-    """CPUs this process may run on (its affinity, not the machine's count)."""
-    if hasattr(os, "sched_getaffinity"):
-        return max(1, len(os.sched_getaffinity(0)))
-    return os.cpu_count() or 1
 
 
 def _probe(kwargs: dict[str, Any]) -> tuple[InfoSchema, int]:

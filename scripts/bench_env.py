@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import statistics
 import time
 
@@ -28,6 +27,7 @@ import numpy as np
 
 import mjcov
 from mjcov.env import CoverageEnv
+from mjcov.machine import describe_machine
 from mjcov.vector import CoverageVectorEnv
 
 HOLD = 10
@@ -143,7 +143,7 @@ def main() -> None:
         vec = median_of(time_vector, reps, a.num_envs, vsteps)
         print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
               f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
-        print(json.dumps({"machine": platform.processor() or platform.machine(), "reps": reps,
+        print(json.dumps({"machine": describe_machine(), "reps": reps,
                           "vector_steps": vsteps, "num_envs": a.num_envs, **vec}))
         return
     rows = []
@@ -174,7 +174,7 @@ def main() -> None:
     if vec:
         print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
               f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
-    print(json.dumps({"machine": platform.processor() or platform.machine(),
+    print(json.dumps({"machine": describe_machine(),
                       "reps": reps, "steps": steps, "env": dict(a.env), "rows": rows,
                       "summary": summary}))
 

@@ -20,7 +20,6 @@ import argparse
 import copy
 import json
 import os
-import platform
 import statistics
 import tempfile
 import time
@@ -34,6 +33,7 @@ import numpy as np  # noqa: E402
 
 import mjcov  # noqa: E402
 from mjcov import names  # noqa: E402
+from mjcov.machine import describe_machine  # noqa: E402
 from mjcov.rollout import rollout  # noqa: E402
 from mjcov.video import RenderConfig, episode_frames, write_video  # noqa: E402
 
@@ -115,7 +115,7 @@ def _report(args: argparse.Namespace, traj, times: dict[str, list[float]], t_rol
           f"{per_1000:.1f} s (target <= 20 s: {'met' if per_1000 <= 20 else 'MISSED'})")
     print(json.dumps({"frames": frames, "width": args.width, "height": args.height,
                       "reps": args.reps, "cpus": os.cpu_count(),
-                      "machine": platform.processor() or platform.machine(),
+                      "machine": describe_machine(),
                       "loadavg_1min": round(os.getloadavg()[0], 2), "rollout_s": round(t_roll, 3),
                       "median_s": {k: round(v, 3) for k, v in med.items()},
                       "fps": {k: round(frames / v, 1) for k, v in med.items()},

@@ -28,6 +28,8 @@ import sys
 import tempfile
 import time
 
+from mjcov.machine import describe_machine
+
 VARIANTS = ("mjcov", "mjcov-fp32", "sb3")
 """mjcov: the defaults (obs_matmul auto); mjcov-fp32: all float32; sb3: SB3's TD3."""
 
@@ -99,7 +101,7 @@ def run_updates(args: argparse.Namespace) -> None:
 
     import mjcov  # noqa: F401
     from mjcov.agent import Batch, TD3Config, make_networks, make_optimisers, td3_update
-    from mjcov.vector import usable_cpus
+    from mjcov.machine import usable_cpus
 
     env = gym.make(args.env_id)
     dims = args.obs_dims or [env.observation_space.shape[0]]
@@ -130,7 +132,8 @@ def run_updates(args: argparse.Namespace) -> None:
           f"median of {args.reps}")
     for key, values in rows.items():
         print(f"  {key:38s} {statistics.median(values):7.1f}")
-    print(json.dumps({k: statistics.median(v) for k, v in rows.items()}))
+    print(json.dumps({"machine": describe_machine()}
+                     | {k: statistics.median(v) for k, v in rows.items()}))
 
 
 def worker(args: argparse.Namespace) -> None:
@@ -201,7 +204,7 @@ def report(args: argparse.Namespace, summary: dict[str, dict], extra: dict) -> N
         cpu_ratio = f"{s['median_steps_per_cpu_s'] / cpu_base:.2f}x" if cpu_base else "-"
         print(f"{v:12s} {s['median_steps_per_s']:9.1f} {ratio:>7s} "
               f"{s['median_steps_per_cpu_s']:12.1f} {cpu_ratio:>7s} {s['threads']!s:>7s}")
-    print(json.dumps({"env_id": args.env_id, "steps": args.steps,
+    print(json.dumps({"machine": describe_machine(), "env_id": args.env_id, "steps": args.steps,
                       "learning_starts": args.learning_starts, "batch_size": args.batch_size,
                       "width": args.width, "reps": args.reps, "device": args.device,
                       **extra, "results": summary}))

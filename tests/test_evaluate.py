@@ -65,6 +65,7 @@ def test_results_table_layout():
     md = results_markdown(recs, 0.1)
     assert "| random | sensed |" in md and "Total length (m)" in md and "2 maps" in md
     assert "Lower bound" in md
+    assert f"Measured on: {recs[0]['machine']}." in md and "CPUs" in recs[0]["machine"]
 
 
 def test_cli_writes_results_and_plots(tmp_path):

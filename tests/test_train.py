@@ -17,6 +17,7 @@ import pytest
 from mjcov import checkpoint
 from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
+from mjcov.machine import describe_machine
 from mjcov.train import BEST, LATEST, TRAIN_SEEDS, TrainConfig, Trainer, train
 from mjcov.trainutil import EVAL_SEED_BASE, ThreadTuner
 
@@ -314,6 +315,7 @@ def test_cli_run_writes_the_run_folder(tmp_path: Path) -> None:
     assert float(rows[-1]["critic_loss"]) >= 0.0
     config = json.loads((run / "config.json").read_text())
     assert config["td3"]["algo"] == "ddpg" and config["train"]["total_steps"] == 300
+    assert config["machine"] == describe_machine()  # where the run was made
     ck = checkpoint.load(run / LATEST)
     assert ck["counters"]["step"] == 300 and ck["obs_dim"] == 3 and ck["act_dim"] == 1
     assert "replay buffer: 5000 transitions" in r.stdout
