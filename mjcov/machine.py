@@ -37,4 +37,5 @@ def usable_cpus() -> int:
 
 def describe_machine(cpuinfo: Path = CPUINFO) -> str:
     """The CPU model and how many CPUs this process may use, e.g. "AMD EPYC, 2 CPUs"."""
-    return f"{cpu_model(cpuinfo)}, {usable_cpus()} CPUs"
+    n = usable_cpus()
+    return f"{cpu_model(cpuinfo)}, {n} CPU{'s' * (n != 1)}"

@@ -116,8 +116,9 @@ class Trainer:
             self.log(f"saving the replay buffer ({len(self.replay)} transitions) beside {LATEST}")
         latest = self._save(self.run_dir / LATEST, with_replay=self.cfg.save_replay)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
-        return TrainResult(self.run_dir, self.step, stop.signal, latest, self.best,
-                           *learn)
+        # a signal during the last evaluation cut nothing short: the run is complete
+        cut = stop.signal if self.step < self.cfg.total_steps else None
+        return TrainResult(self.run_dir, self.step, cut, latest, self.best, *learn)
 
     def _loop(self, stop: StopOnSignal, bar: Any) -> tuple[int, float, float]:
         """Steps until total_steps or a signal; returns (steps with updates, their wall and

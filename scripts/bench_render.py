@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 import mjcov  # noqa: E402
 from mjcov import names  # noqa: E402
-from mjcov.machine import describe_machine  # noqa: E402
+from mjcov.machine import describe_machine, usable_cpus  # noqa: E402
 from mjcov.rollout import rollout  # noqa: E402
 from mjcov.video import RenderConfig, episode_frames, write_video  # noqa: E402
 
@@ -105,7 +105,7 @@ def _report(args: argparse.Namespace, traj, times: dict[str, list[float]], t_rol
     med = {k: statistics.median(v) for k, v in times.items()}
     print(f"{frames} frames ({traj.steps[-1]} steps, path {traj.path_length[-1]:.1f} m, "
           f"coverage {100 * traj.coverage[-1]:.1f}%) at {args.width}x{args.height}, "
-          f"{args.reps} reps, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} "
+          f"{args.reps} reps, {usable_cpus()} CPUs, load average {os.getloadavg()[0]:.1f} "
           f"(other processes share the cores); rollout {t_roll:.2f} s")
     print(f"{'case':<10}{'median s':>10}{'frames/s':>10}{'min s':>8}{'max s':>8}")
     for k, v in times.items():
@@ -114,7 +114,7 @@ def _report(args: argparse.Namespace, traj, times: dict[str, list[float]], t_rol
     print(f"mp4: {mp4_bytes / 1e6:.2f} MB; a 1000-step episode renders and encodes in "
           f"{per_1000:.1f} s (target <= 20 s: {'met' if per_1000 <= 20 else 'MISSED'})")
     print(json.dumps({"frames": frames, "width": args.width, "height": args.height,
-                      "reps": args.reps, "cpus": os.cpu_count(),
+                      "reps": args.reps, "cpus": usable_cpus(),
                       "machine": describe_machine(),
                       "loadavg_1min": round(os.getloadavg()[0], 2), "rollout_s": round(t_roll, 3),
                       "median_s": {k: round(v, 3) for k, v in med.items()},

@@ -84,9 +84,13 @@ for stop in $RESUME_AT "$STEPS"; do
     --collision-onset-penalty 1.0 --stall-limit "$STALL" --keep-checkpoints \
     ${MAP_ARGS[@]+"${MAP_ARGS[@]}"} "$@" ${resume[@]+"${resume[@]}"} || status=$?
   if [ "$status" -ne 0 ] && [ "$status" -lt 128 ]; then exit "$status"; fi  # not a signal
+  if [ ! -f "$OUT/latest.pt" ]; then  # killed, or stopped twice, before its first save
+    echo "train_reference.sh: mjcov-train stopped (status $status) before it saved $OUT/latest.pt" >&2
+    exit $((status ? status : 1))
+  fi
   reached=$(python -c 'import sys; from mjcov import checkpoint
 print(checkpoint.load(sys.argv[1])["counters"]["step"])' "$OUT/latest.pt")
-  if [ "$status" -ne 0 ] || [ "$reached" -lt "$stop" ]; then  # stopped by a signal
+  if [ "$status" -ne 0 ] || [ "$reached" -lt "$stop" ]; then  # stopped early
     echo "train_reference.sh: the run stopped at step $reached before $stop; continue it with --resume $OUT/latest.pt" >&2
     exit $((status ? status : 1))
   fi

@@ -20,7 +20,8 @@ model name\t: AMD EPYC 9B14
 def test_the_cpu_model_comes_from_cpuinfo(tmp_path: Path) -> None:
     (tmp_path / "cpuinfo").write_text(CPUINFO)
     assert cpu_model(tmp_path / "cpuinfo") == "AMD EPYC 9B14"
-    assert describe_machine(tmp_path / "cpuinfo") == f"AMD EPYC 9B14, {usable_cpus()} CPUs"
+    n = usable_cpus()
+    assert describe_machine(tmp_path / "cpuinfo") == f"AMD EPYC 9B14, {n} CPU{'s' * (n > 1)}"
 
 
 def test_without_cpuinfo_the_model_is_still_a_name(tmp_path: Path) -> None:

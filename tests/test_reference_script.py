@@ -75,3 +75,16 @@ def test_a_stopped_segment_ends_the_script_with_its_status(tmp_path: Path, statu
     assert r.returncode == status, r.stderr
     hint = "the run stopped at step 100 before 200; continue it with --resume"
     assert (hint in r.stderr) == (status >= 128), r.stderr
+
+
+def test_a_segment_killed_before_its_first_save_ends_the_script_with_its_status(
+        tmp_path: Path) -> None:
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "mjcov-train").write_text("#!/bin/sh\nexit 137\n")  # SIGKILL: nothing saved
+    (fake / "mjcov-train").chmod(0o755)
+    path = f"{fake}{os.pathsep}{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"
+    r = run(tmp_path / "run", *TINY, STEPS="300", MAPS="4", PATH=path)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 137 and len(lines) == 1, r.stderr
+    assert "stopped (status 137) before it saved" in lines[0] and "Traceback" not in r.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -145,6 +146,24 @@ def test_keep_checkpoints_keeps_every_evaluation(tmp_path: Path) -> None:
                           eval_max_steps=2, buffer_size=100, out=str(tmp_path / "d"), **QUIET)
     Trainer(default, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None).run()
     assert not (tmp_path / "d" / "checkpoints").exists()
+
+
+def test_a_signal_in_the_last_evaluation_cuts_nothing_short(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    cfg = TrainConfig(total_steps=20, learning_starts=10, eval_every=10, eval_episodes=1,
+                      eval_max_steps=2, buffer_size=100, out=str(tmp_path), **QUIET)
+    trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None)
+    evaluate = trainer._evaluate
+
+    def signalled(bar):  # SIGTERM arrives while the step-20 evaluation runs
+        if trainer.step == 20:
+            os.kill(os.getpid(), signal.SIGTERM)
+        evaluate(bar)
+
+    monkeypatch.setattr(trainer, "_evaluate", signalled)
+    result = trainer.run()
+    assert result.step == 20 and result.interrupted is None  # complete: mjcov-train exits 0
+    assert [row["step"] for row in trainer.metrics.rows] == [10, 20]
 
 
 def _weights(path: Path) -> dict[str, np.ndarray]:

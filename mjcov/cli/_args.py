@@ -13,10 +13,23 @@ import ast
 import dataclasses
 import functools
 import inspect
+import signal
 import textwrap
 import types
 import typing
 from typing import Any
+
+EXIT_USAGE = 2
+"""Exit status of every expected failure (bad settings or files; argparse's own)."""
+
+
+def exit_status(sig: signal.Signals) -> int:
+    """Exit status of a command stopped by ``sig``, as a shell reports it: 128 + its number."""
+    return 128 + sig.value
+
+
+EXIT_INTERRUPTED = exit_status(signal.SIGINT)
+"""Exit status after Ctrl-C (130)."""
 
 
 @functools.cache

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from mjcov.cli._args import add_config_args, build_config
+from mjcov.cli._args import EXIT_USAGE, add_config_args, build_config
 
 PROG = "mjcov-eval"
 
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
             records = run_all(cfg, bar, save=out / RESULTS_JSON)
     except (ValueError, PolicyError, OSError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     from mjcov.config import WorldConfig
 
     paths = write_report(records, out, WorldConfig().cell_size)

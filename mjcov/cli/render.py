@@ -13,14 +13,11 @@ import dataclasses
 import sys
 from typing import NoReturn
 
-from mjcov.cli._args import add_config_args, build_config
+from mjcov.cli._args import EXIT_INTERRUPTED, EXIT_USAGE, add_config_args, build_config
 from mjcov.render import RenderError
 from mjcov.video import RenderConfig
 
 PROG = "mjcov-render"
-EXIT_USAGE = 2
-"""Exit code of every expected failure (argparse's own)."""
-EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):

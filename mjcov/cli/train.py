@@ -7,7 +7,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from mjcov.cli._args import add_config_args, build_config
+from mjcov.cli._args import EXIT_INTERRUPTED, EXIT_USAGE, add_config_args, build_config, exit_status
 
 PROG = "mjcov-train"
 _UNSET = object()
@@ -61,16 +61,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         trainer = Trainer(cfg, td3, env_cfg)
     except (CheckpointError, ValueError, gymnasium.error.Error) as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     try:
         result = trainer.run()
     except KeyboardInterrupt:  # a second Ctrl-C while the first one's save was running
         print(f"{PROG}: interrupted again; stopped without saving", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     if result.interrupted:  # 128 + the signal's number, as a shell reports it: not a success
         print(f"stopped by {result.interrupted} at step {result.step}: saved {result.latest}; "
               f"continue with: {PROG} --resume {result.latest}")
-        return 128 + signal.Signals[result.interrupted].value
+        return exit_status(signal.Signals[result.interrupted])
     print(f"done: {result.step} steps; run in {result.run_dir} (latest: {result.latest}, "
           f"best eval: {_describe(result.best_metrics)})")
     return 0
