@@ -24,6 +24,12 @@
 # 2 h 10 min on 2 shared vCPUs with two to six other jobs beside it (23 min to 200k, 28
 # more to 400k, 77 more to 700k). The policy shipped in the sixth session is
 # `OUT=runs/td3-map6long-s1 SEED=1 MAPS=6 STEPS=400000 RESUME_AT=200000 PICK=400000`.
+# These runs reproduce bit for bit only on a CPU like the one that made them (a Xeon
+# with AMX, where --obs-matmul auto runs the first layers in bfloat16; the same library
+# versions). On another CPU this trains a policy of the same kind, not the same one
+# (ninth session, AMD EPYC, float32: seed 2 covers 55.9% of the test maps at 200k
+# against 49.4%, 66.7% at 700k against 79.9%, and 74.9% at 900k; 1M steps took 91 min,
+# two runs side by side).
 # A run's first N steps do not depend on STEPS: the 200k checkpoints of STEPS=500000 are
 # bit-identical to those of STEPS=200000 (checked), so the policy shipped in the fifth
 # session is `STEPS=200000 PICK=200000` (seed 0), and the sixth session's 8x8 runner-up
