@@ -158,7 +158,8 @@ class MultiScaleMaps:
 
     def _empty_level(self, s: int) -> np.ndarray:
         m = -(-self.n // s)
-        level = np.zeros((len(map_channels(self.open_map)), m + 2 * self.pad, m + 2 * self.pad), np.float32)
+        side = m + 2 * self.pad
+        level = np.zeros((len(map_channels(self.open_map)), side, side), np.float32)
         inside = np.zeros((m * s,), np.float32)
         inside[: self.n] = 1.0
         frac = inside.reshape(m, s).mean(axis=1)  # share of each block inside the arena

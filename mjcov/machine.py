@@ -7,6 +7,7 @@ every record of a measurement says where it was made.
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 from pathlib import Path
@@ -15,6 +16,7 @@ CPUINFO = Path("/proc/cpuinfo")
 """Where Linux names the CPU model."""
 
 
+@functools.cache  # read once per process: every episode record asks
 def cpu_model(cpuinfo: Path = CPUINFO) -> str:
     """The CPU's model name ("AMD EPYC"), or the platform's architecture where unknown."""
     try:

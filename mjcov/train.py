@@ -116,7 +116,7 @@ class Trainer:
             self.log(f"saving the replay buffer ({len(self.replay)} transitions) beside {LATEST}")
         latest = self._save(self.run_dir / LATEST, with_replay=self.cfg.save_replay)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
-        # a signal during the last evaluation cut nothing short: the run is complete
+        # a signal after the last step cut nothing short: the run is complete
         cut = stop.signal if self.step < self.cfg.total_steps else None
         return TrainResult(self.run_dir, self.step, cut, latest, self.best, *learn)
 
@@ -138,8 +138,8 @@ class Trainer:
             if self.step % self.cfg.eval_every == 0:
                 self._evaluate(bar)
         last_eval = self.metrics.rows[-1]["step"] if self.metrics.rows else None
-        if stop.signal is None and last_eval != self.step:
-            self._evaluate(bar)  # the final policy is always evaluated
+        if self.step >= self.cfg.total_steps and last_eval != self.step:
+            self._evaluate(bar)  # a complete run's final policy is always evaluated
         return learn_steps, learn_time, learn_cpu
 
     def _title(self) -> str:

@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 from mjcov.coverage import map_channels  # noqa: E402
 from mjcov.env import CoverageEnv  # noqa: E402
 from mjcov.planned import PlannerPolicy  # noqa: E402
+from mjcov.rollout import rollout  # noqa: E402
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "img" / "maps_open.png"
 SCALES = (1, 4, 16)
@@ -30,13 +31,7 @@ SCALES = (1, 4, 16)
 def drive(seed: int, steps: int) -> CoverageEnv:
     """The env after BA* has driven ``steps`` steps of map ``seed``."""
     env = CoverageEnv(grid_size=40, open_map=True, map_size=6, map_scales=SCALES)
-    policy = PlannerPolicy("boustrophedon")
-    obs, info = env.reset(seed=seed)
-    policy.reset(env)
-    for _ in range(steps):
-        obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
-        if terminated or truncated:
-            break
+    rollout(env, PlannerPolicy("boustrophedon"), seed=seed, max_steps=steps)
     return env
 
 

@@ -26,6 +26,15 @@ def run(out: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
                           env=base | {"OUT": str(out)} | env, timeout=300)
 
 
+def stand_in(tmp_path: Path, status: int) -> str:
+    """A PATH whose mjcov-train only exits with ``status``, ahead of this Python's."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "mjcov-train").write_text(f"#!/bin/sh\nexit {status}\n")
+    (fake / "mjcov-train").chmod(0o755)
+    return f"{fake}{os.pathsep}{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"
+
+
 def test_resume_at_stops_and_resumes_the_run(tmp_path: Path) -> None:
     r = run(tmp_path / "run", *TINY, STEPS="300", RESUME_AT="100 200", MAPS="4")
     assert r.returncode == 0, r.stderr
@@ -66,11 +75,7 @@ def test_bad_settings_are_one_line_errors(tmp_path: Path, env: dict[str, str],
 def test_a_stopped_segment_ends_the_script_with_its_status(tmp_path: Path, status: int) -> None:
     """A signal (128 + N) stops the script with a hint to resume; another failure passes through."""
     assert run(tmp_path / "run", *TINY, STEPS="100", MAPS="4").returncode == 0
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "mjcov-train").write_text(f"#!/bin/sh\nexit {status}\n")
-    (fake / "mjcov-train").chmod(0o755)
-    path = f"{fake}{os.pathsep}{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"
+    path = stand_in(tmp_path, status)
     r = run(tmp_path / "run", *TINY, STEPS="300", RESUME_AT="200", MAPS="4", PATH=path)
     assert r.returncode == status, r.stderr
     hint = "the run stopped at step 100 before 200; continue it with --resume"
@@ -79,11 +84,7 @@ def test_a_stopped_segment_ends_the_script_with_its_status(tmp_path: Path, statu
 
 def test_a_segment_killed_before_its_first_save_ends_the_script_with_its_status(
         tmp_path: Path) -> None:
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    (fake / "mjcov-train").write_text("#!/bin/sh\nexit 137\n")  # SIGKILL: nothing saved
-    (fake / "mjcov-train").chmod(0o755)
-    path = f"{fake}{os.pathsep}{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"
+    path = stand_in(tmp_path, 137)  # SIGKILL: nothing saved
     r = run(tmp_path / "run", *TINY, STEPS="300", MAPS="4", PATH=path)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 137 and len(lines) == 1, r.stderr

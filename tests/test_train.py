@@ -166,6 +166,24 @@ def test_a_signal_in_the_last_evaluation_cuts_nothing_short(
     assert [row["step"] for row in trainer.metrics.rows] == [10, 20]
 
 
+def test_a_signal_in_the_last_step_still_gets_the_final_evaluation(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    cfg = TrainConfig(total_steps=25, learning_starts=10, eval_every=10, eval_episodes=1,
+                      eval_max_steps=2, buffer_size=100, out=str(tmp_path), **QUIET)
+    trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None)
+    collect = trainer._collect
+
+    def signalled(obs):  # SIGTERM arrives while the 25th and last step is collected
+        if trainer.step == 24:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return collect(obs)
+
+    monkeypatch.setattr(trainer, "_collect", signalled)
+    result = trainer.run()
+    assert result.step == 25 and result.interrupted is None
+    assert [row["step"] for row in trainer.metrics.rows] == [10, 20, 25]  # not lost
+
+
 def _weights(path: Path) -> dict[str, np.ndarray]:
     nets = checkpoint.load(path)["networks"]
     return {f"{n}.{k}": v.numpy() for n, state in nets.items() for k, v in state.items()}
