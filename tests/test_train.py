@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -148,38 +149,36 @@ def test_keep_checkpoints_keeps_every_evaluation(tmp_path: Path) -> None:
     assert not (tmp_path / "d" / "checkpoints").exists()
 
 
-def test_a_signal_in_the_last_evaluation_cuts_nothing_short(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    cfg = TrainConfig(total_steps=20, learning_starts=10, eval_every=10, eval_episodes=1,
+def _signalled_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, total: int,
+                   method: str, at_step: int) -> tuple[Any, Trainer]:
+    """A run of ``total`` steps (evaluated every 10) that gets SIGTERM in its ``method``
+    call made at ``at_step``."""
+    cfg = TrainConfig(total_steps=total, learning_starts=10, eval_every=10, eval_episodes=1,
                       eval_max_steps=2, buffer_size=100, out=str(tmp_path), **QUIET)
     trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None)
-    evaluate = trainer._evaluate
+    original = getattr(trainer, method)
 
-    def signalled(bar):  # SIGTERM arrives while the step-20 evaluation runs
-        if trainer.step == 20:
+    def signalled(*args: Any) -> Any:
+        if trainer.step == at_step:
             os.kill(os.getpid(), signal.SIGTERM)
-        evaluate(bar)
+        return original(*args)
 
-    monkeypatch.setattr(trainer, "_evaluate", signalled)
-    result = trainer.run()
+    monkeypatch.setattr(trainer, method, signalled)
+    return trainer.run(), trainer
+
+
+def test_a_signal_in_the_last_evaluation_cuts_nothing_short(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # SIGTERM arrives while the step-20 evaluation runs
+    result, trainer = _signalled_run(tmp_path, monkeypatch, 20, "_evaluate", 20)
     assert result.step == 20 and result.interrupted is None  # complete: mjcov-train exits 0
     assert [row["step"] for row in trainer.metrics.rows] == [10, 20]
 
 
 def test_a_signal_in_the_last_step_still_gets_the_final_evaluation(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    cfg = TrainConfig(total_steps=25, learning_starts=10, eval_every=10, eval_episodes=1,
-                      eval_max_steps=2, buffer_size=100, out=str(tmp_path), **QUIET)
-    trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=Recorder, log=lambda s: None)
-    collect = trainer._collect
-
-    def signalled(obs):  # SIGTERM arrives while the 25th and last step is collected
-        if trainer.step == 24:
-            os.kill(os.getpid(), signal.SIGTERM)
-        return collect(obs)
-
-    monkeypatch.setattr(trainer, "_collect", signalled)
-    result = trainer.run()
+    # SIGTERM arrives while the 25th and last step is collected
+    result, trainer = _signalled_run(tmp_path, monkeypatch, 25, "_collect", 24)
     assert result.step == 25 and result.interrupted is None
     assert [row["step"] for row in trainer.metrics.rows] == [10, 20, 25]  # not lost
 
