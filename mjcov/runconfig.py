@@ -50,7 +50,9 @@ class TrainConfig:
     save_replay: bool = True
     """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
     resume: str | None = field(default=None, metadata={"metavar": "CHECKPOINT"})
-    """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay)."""
+    """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay).
+    Options not given take the checkpoint's values; given TD3 options (e.g. --gamma) change
+    the learner from here on, and config.json's history records each part of the run."""
     change_task: bool = False
     """On resume, let the task's env arguments (obstacles, time limit, stall limit, reward
     weights) differ from the checkpoint's, e.g. for a curriculum; what the policy senses

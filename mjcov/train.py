@@ -27,9 +27,10 @@ from mjcov.machine import describe_machine
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import TrainConfig, TrainResult
-from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, make_env,
-                             ThreadTuner, obs_layout, progress_bar, rank, resolve_device,
-                             resolve_threads, rng_states, set_rng_states, task_changes)
+from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
+                             describe_changes, make_env, obs_layout, progress_bar, rank,
+                             resolve_device, resolve_threads, rng_states, segment,
+                             set_rng_states, setting_changes)
 
 LATEST = "latest.pt"
 """The newest checkpoint of a run (written at each evaluation and at exit)."""
@@ -87,6 +88,7 @@ class Trainer:
         self.run_dir = (Path(cfg.out) if cfg.out else Path(cfg.resume).parent if cfg.resume
                         else runlog.default_run_dir(td3.algo))
         self.losses: dict[str, torch.Tensor] = {}
+        self.history = [segment(0, {})]  # where and with what each part of the run trained
         resume_step = self._restore(cfg.resume) if cfg.resume else None
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.metrics = runlog.MetricsLog(self.run_dir, resume_step)
@@ -98,7 +100,8 @@ class Trainer:
                 "obs_dim": self.obs_dim, "act_dim": self.act_dim, "device": str(self.device),
                 "obs_matmul_dtype": str(self.dtype),
                 "torch_threads": "auto" if self.tuner else torch.get_num_threads(),
-                "machine": describe_machine(), "mjcov_version": mjcov.__version__}
+                "machine": describe_machine(), "mjcov_version": mjcov.__version__,
+                "history": self.history}
 
     # ----- the loop -------------------------------------------------------------------
     def run(self) -> TrainResult:
@@ -236,7 +239,7 @@ class Trainer:
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
                          "elapsed": self._clock()},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
-            "best": self.best, "replay_file": replay_file})
+            "best": self.best, "replay_file": replay_file, "history": self.history})
 
     def _restore(self, path: str) -> int:
         """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
@@ -258,13 +261,27 @@ class Trainer:
         c = ckpt["counters"]
         self.step, self.updates, self.episodes = c["step"], c["updates"], c["episodes"]
         self.elapsed, self.best = c["elapsed"], ckpt.get("best")
-        if changed := task_changes(ckpt["env_kwargs"], self.env_kwargs):
-            self.best = None  # best.pt ranks evaluations of the new task only
-            self.log(f"the task changed on resume: {changed}")
+        self._note_changes(ckpt)
         set_rng_states(ckpt["rng"], self.rng, self.seed_rng, self.device)
         replay = checkpoint.restore_replay(ckpt, path, self.replay, self.step)
         self.log(f"resumed from {path} at step {self.step}; replay buffer {replay}")
         return self.step
+
+    def _note_changes(self, ckpt: dict[str, Any]) -> None:
+        """Say what this resume changed, and add it to the run's history. A new task gets
+        a fresh best.pt, since best.pt ranks evaluations of one task only."""
+        task = setting_changes(ckpt["env_kwargs"], self.env_kwargs)
+        if task:
+            self.best = None
+            self.log(f"the task changed on resume: {describe_changes(task)}")
+        # a TD3Config field added since the checkpoint was written ran at its default there
+        learner = setting_changes(dataclasses.asdict(TD3Config()) | ckpt["td3_config"],
+                                  dataclasses.asdict(self.td3))
+        if learner:
+            self.log(f"the learner's settings changed on resume: {describe_changes(learner)}")
+        # a checkpoint from before the history was kept: one part, on an unrecorded machine
+        earlier = ckpt.get("history") or [{"from_step": 0, "machine": "unrecorded"}]
+        self.history = [*earlier, segment(self.step, task | learner)]
 
 
 def train(cfg: TrainConfig, td3: TD3Config, env_cfg: EnvConfig,

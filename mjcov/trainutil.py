@@ -20,6 +20,7 @@ from tqdm import tqdm
 import mjcov
 from mjcov import checkpoint
 from mjcov.config import EnvConfig
+from mjcov.machine import describe_machine, usable_cpus
 from mjcov.runconfig import INVOCATION_ONLY
 
 EVAL_SEED_BASE = 10_000
@@ -41,8 +42,6 @@ def resolve_device(name: str) -> torch.device:
 
 def resolve_threads(n: int) -> int:
     """0 means all the cores this process may use."""
-    from mjcov.machine import usable_cpus
-
     return n if n > 0 else usable_cpus()
 
 
@@ -210,10 +209,29 @@ class StopOnSignal:
         self._restore()
 
 
-def task_changes(saved: dict[str, Any], current: dict[str, Any]) -> str:
-    """The env arguments that differ between a checkpoint and this run ("" if none)."""
-    return ", ".join(f"{k} {saved.get(k)!r} -> {current.get(k)!r}"
-                     for k in checkpoint.env_differences(saved, current))
+def setting_changes(saved: dict[str, Any], current: dict[str, Any]) -> dict[str, list[Any]]:
+    """The settings that differ between a checkpoint and this run: name -> [old, new]."""
+    saved, current = _plain(saved), _plain(current)
+    return {k: [saved.get(k), current.get(k)]
+            for k in checkpoint.env_differences(saved, current)}
+
+
+def describe_changes(changes: dict[str, list[Any]]) -> str:
+    """'name old -> new, ...' ("" if nothing changed)."""
+    return ", ".join(f"{k} {old!r} -> {new!r}" for k, (old, new) in changes.items())
+
+
+def _plain(settings: dict[str, Any]) -> dict[str, Any]:
+    """Tuples as lists, so settings compare (and print) the same before and after a save."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()}
+
+
+def segment(step: int, changed: dict[str, list[Any]]) -> dict[str, Any]:
+    """One entry of a run's history: the step it (re)started at, the machine and version
+    it ran on, and the settings it changed on resume. Training is bit for bit only on one
+    kind of CPU, so a resumed run says where each part of it was made."""
+    return {"from_step": step, "machine": describe_machine(),
+            "mjcov_version": mjcov.__version__, "changed": changed}
 
 
 def progress_bar(cfg: Any, initial: int) -> tqdm:

@@ -22,36 +22,7 @@ from mjcov.config import EnvConfig
 from mjcov.machine import describe_machine
 from mjcov.train import BEST, LATEST, TRAIN_SEEDS, TrainConfig, Trainer, train
 from mjcov.trainutil import EVAL_SEED_BASE, ThreadTuner
-
-QUIET = {"progress": False, "save_replay": False, "num_threads": 1}
-SMALL = TD3Config(hidden_sizes=(64, 64))
-
-
-class PointGoal(gym.Env):
-    """Drive a point in [-1, 1]^2 to a goal: obs = [pos, goal], pos += 0.25 a, reward = -dist.
-
-    Terminates within 0.1 of the goal; truncates after 10 steps. Zero actions score about
-    -10.2 on the evaluation seeds, driving straight at the goal about -1.7.
-    """
-
-    observation_space = gym.spaces.Box(-1, 1, (4,), np.float32)
-    action_space = gym.spaces.Box(-1, 1, (2,), np.float32)
-
-    def reset(self, seed: int | None = None,
-              options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        self.pos, self.goal = self.np_random.uniform(-1, 1, (2, 2))
-        self.t = 0
-        return self._obs(), {}
-
-    def _obs(self) -> np.ndarray:
-        return np.concatenate([self.pos, self.goal]).astype(np.float32)
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        self.pos = np.clip(self.pos + 0.25 * np.asarray(action), -1, 1)
-        self.t += 1
-        dist = float(np.linalg.norm(self.pos - self.goal))
-        return self._obs(), -dist, dist < 0.1, self.t >= 10, {}
+from toy_envs import QUIET, SMALL, PointGoal
 
 
 @pytest.mark.parametrize("obs_matmul", ["float32", "bfloat16"])
@@ -181,74 +152,6 @@ def test_a_signal_in_the_last_step_still_gets_the_final_evaluation(
     result, trainer = _signalled_run(tmp_path, monkeypatch, 25, "_collect", 24)
     assert result.step == 25 and result.interrupted is None
     assert [row["step"] for row in trainer.metrics.rows] == [10, 20, 25]  # not lost
-
-
-def _weights(path: Path) -> dict[str, np.ndarray]:
-    nets = checkpoint.load(path)["networks"]
-    return {f"{n}.{k}": v.numpy() for n, state in nets.items() for k, v in state.items()}
-
-
-def _assert_same_weights(a: Path, b: Path) -> None:
-    wa, wb = _weights(a), _weights(b)
-    assert wa.keys() == wb.keys()
-    for key in wa:
-        np.testing.assert_array_equal(wa[key], wb[key], err_msg=key)
-
-
-def test_same_seed_same_weights_and_resume_is_deterministic(tmp_path: Path) -> None:
-    """A run's weights depend only on its seed, and so do a resumed run's: the two-command
-    recipe of scripts/train_reference.sh (train, then --resume) is reproducible."""
-    def run(name: str, steps: int, resume: Path | None = None, seed: int = 0) -> Path:
-        cfg = TrainConfig(total_steps=steps, learning_starts=100, eval_every=steps,
-                          eval_episodes=2, buffer_size=1000, out=str(tmp_path / name),
-                          seed=seed, resume=str(resume) if resume else None,
-                          **(QUIET | {"save_replay": True}))
-        train(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
-        return tmp_path / name / LATEST
-
-    first = run("a", 300)
-    _assert_same_weights(first, run("b", 300))
-    with pytest.raises(AssertionError):
-        _assert_same_weights(first, run("other-seed", 300, seed=1))  # the check can fail
-    _assert_same_weights(run("c", 500, resume=first), run("d", 500, resume=first))
-    assert checkpoint.load(tmp_path / "c" / LATEST)["counters"]["step"] == 500
-
-
-def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) -> None:
-    def cfg(steps: int, **over: object) -> TrainConfig:
-        return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
-                           eval_episodes=1, buffer_size=500, out=str(tmp_path),
-                           **(QUIET | {"save_replay": True} | over))
-    train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
-    ck = checkpoint.load(tmp_path / LATEST)
-    ck["best"] = {"step": 0, "coverage": 2.0, "path_length": 0.0, "return": 0.0}  # unbeatable
-    checkpoint.save(tmp_path / LATEST, ck)
-    new_task = EnvConfig.from_kwargs(time_limit_factor=2.0)
-    with pytest.raises(checkpoint.CheckpointError, match="time_limit_factor=3.0"):
-        Trainer(cfg(200, resume=str(tmp_path / LATEST)), SMALL, new_task, env_fn=PointGoal,
-                log=lambda s: None)
-    lines: list[str] = []
-    result = train(cfg(200, resume=str(tmp_path / LATEST), change_task=True), SMALL,
-                   new_task, env_fn=PointGoal, log=lines.append)
-    assert "the task changed on resume: time_limit_factor 3.0 -> 2.0" in lines
-    assert result.best_metrics is not None and result.best_metrics["step"] == 200
-
-
-def test_resume_of_a_checkpoint_older_than_an_env_argument(tmp_path: Path) -> None:
-    """A checkpoint written before an env argument existed (open_map) ran with its default."""
-    def cfg(steps: int) -> TrainConfig:
-        return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
-                           eval_episodes=1, buffer_size=500, out=str(tmp_path),
-                           resume=str(tmp_path / LATEST) if steps > 100 else None, **QUIET)
-    train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
-    ck = checkpoint.load(tmp_path / LATEST)
-    del ck["env_kwargs"]["open_map"]
-    checkpoint.save(tmp_path / LATEST, ck)
-    with pytest.raises(checkpoint.CheckpointError, match="open_map=False in the checkpoint"):
-        Trainer(cfg(200), SMALL, EnvConfig(open_map=True), env_fn=PointGoal,
-                log=lambda s: None)
-    train(cfg(200), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
-    assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == 200
 
 
 class Stuck(Recorder):
