@@ -133,7 +133,7 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
         raise CheckpointError(f"{path}: incompatible checkpoint: trained on env "
                               f"{ckpt['env_id']!r}, not {env_id!r}")
     saved = ckpt["env_kwargs"]
-    if differ := env_differences(saved, env_kwargs, env_keys):
+    if differ := differences(saved, env_kwargs, env_keys):
         key = differ[0]
         raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
                               f"{saved.get(key)!r} in the checkpoint, "
@@ -144,21 +144,21 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
             raise CheckpointError(f"{path}: incompatible checkpoint: {name}={have} in the "
                                   f"checkpoint, {want} for this env")
     for key in SHAPE_FIELDS:
-        have, want = _plain(ckpt["td3_config"].get(key)), _plain(td3_config.get(key))
+        have, want = plain(ckpt["td3_config"].get(key)), plain(td3_config.get(key))
         if have != want:
             raise CheckpointError(f"{path}: incompatible checkpoint: {key}={have!r} in the "
                                   f"checkpoint, {want!r} here")
 
 
-def env_differences(saved: dict[str, Any], current: dict[str, Any],
-                    keys: Collection[str] | None = None) -> list[str]:
-    """The env arguments (of ``keys``; None: all) whose values differ, sorted."""
+def differences(saved: dict[str, Any], current: dict[str, Any],
+                keys: Collection[str] | None = None) -> list[str]:
+    """The settings (of ``keys``; None: all) whose values differ, sorted."""
     names = set(saved) | set(current)
     return sorted(k for k in (names if keys is None else names & set(keys))
-                  if saved.get(k) != current.get(k))
+                  if plain(saved.get(k)) != plain(current.get(k)))
 
 
-def _plain(value: Any) -> Any:
+def plain(value: Any) -> Any:
     """Tuples as lists, so configs compare equal before and after a save."""
     return list(value) if isinstance(value, tuple) else value
 

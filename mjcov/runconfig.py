@@ -51,8 +51,10 @@ class TrainConfig:
     """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
     resume: str | None = field(default=None, metadata={"metavar": "CHECKPOINT"})
     """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay).
-    Options not given take the checkpoint's values; given TD3 options (e.g. --gamma) change
-    the learner from here on, and config.json's history records each part of the run."""
+    In mjcov-train, options not given take the checkpoint's values; TD3 options given (e.g.
+    --gamma, not the network's shape) apply from here on (replayed n-step returns keep the
+    old gamma). config.json's history lists each part of the run: its first step, machine,
+    device and changed env and TD3 settings. A kept checkpoints/step-<N>.pt needs --out."""
     change_task: bool = False
     """On resume, let the task's env arguments (obstacles, time limit, stall limit, reward
     weights) differ from the checkpoint's, e.g. for a curriculum; what the policy senses

@@ -48,6 +48,17 @@ def run_dir_of(checkpoint: Path) -> Path:
     return parent.parent if parent.name == CHECKPOINTS_DIR else parent
 
 
+def resume_dir(checkpoint: str | Path) -> Path:
+    """The folder a resume without --out continues in: the checkpoint's own. A kept
+    checkpoint (checkpoints/step-<N>.pt) has none: continuing in its run's folder would
+    write over that run's later latest.pt, replay and metrics, so that needs --out."""
+    path = Path(checkpoint)
+    if path.parent.name == CHECKPOINTS_DIR:
+        raise ValueError(f"--resume {path} is a kept checkpoint: give --out DIR, a new folder "
+                         f"for the continued run ({path.parent.parent} holds the original)")
+    return path.parent
+
+
 def variant_of(run_dir: Path) -> str:
     """The run folder's name without a trailing seed ("td3-map8-s1" -> "td3-map8"): runs
     whose names differ only there are seeds of one variant."""

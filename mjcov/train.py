@@ -28,9 +28,9 @@ from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import TrainConfig, TrainResult
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
-                             describe_changes, make_env, obs_layout, progress_bar, rank,
-                             resolve_device, resolve_threads, rng_states, segment,
-                             set_rng_states, setting_changes)
+                             describe_changes, extend_history, make_env, obs_layout,
+                             progress_bar, rank, resolve_device, resolve_threads, rng_states,
+                             segment, set_rng_states, setting_changes)
 
 LATEST = "latest.pt"
 """The newest checkpoint of a run (written at each evaluation and at exit)."""
@@ -85,14 +85,22 @@ class Trainer:
         self.step = self.updates = self.episodes = 0
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls
         self._since: float | None = None  # perf_counter() at the start of the current one
-        self.run_dir = (Path(cfg.out) if cfg.out else Path(cfg.resume).parent if cfg.resume
-                        else runlog.default_run_dir(td3.algo))
         self.losses: dict[str, torch.Tensor] = {}
-        self.history = [segment(0, {})]  # where and with what each part of the run trained
+        self._open_run()
+
+    def _open_run(self) -> None:
+        """The run folder, the state a resume restores, the metrics log and config.json."""
+        cfg = self.cfg
+        self.run_dir = (Path(cfg.out) if cfg.out else runlog.resume_dir(cfg.resume)
+                        if cfg.resume else runlog.default_run_dir(self.td3.algo))
+        self.history = [self._segment({})]  # where and with what each part of it trained
         resume_step = self._restore(cfg.resume) if cfg.resume else None
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.metrics = runlog.MetricsLog(self.run_dir, resume_step)
         runlog.write_config(self.run_dir, self._configs())
+
+    def _segment(self, changed: dict[str, list[Any]]) -> dict[str, Any]:
+        return segment(self.step, changed, str(self.device), str(self.dtype))
 
     def _configs(self) -> dict[str, Any]:
         return {"train": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
@@ -274,14 +282,14 @@ class Trainer:
         if task:
             self.best = None
             self.log(f"the task changed on resume: {describe_changes(task)}")
-        # a TD3Config field added since the checkpoint was written ran at its default there
-        learner = setting_changes(dataclasses.asdict(TD3Config()) | ckpt["td3_config"],
-                                  dataclasses.asdict(self.td3))
+        # TD3Config fields added since the checkpoint was written ran at their defaults
+        # there; fields removed since are gone
+        current = dataclasses.asdict(self.td3)
+        saved = {k: v for k, v in ckpt["td3_config"].items() if k in current}
+        learner = setting_changes(dataclasses.asdict(TD3Config()) | saved, current)
         if learner:
             self.log(f"the learner's settings changed on resume: {describe_changes(learner)}")
-        # a checkpoint from before the history was kept: one part, on an unrecorded machine
-        earlier = ckpt.get("history") or [{"from_step": 0, "machine": "unrecorded"}]
-        self.history = [*earlier, segment(self.step, task | learner)]
+        self.history = extend_history(ckpt.get("history"), self._segment(task | learner))
 
 
 def train(cfg: TrainConfig, td3: TD3Config, env_cfg: EnvConfig,

@@ -8,7 +8,6 @@ import random
 import signal
 import threading
 from collections.abc import Callable
-from pathlib import Path
 from types import FrameType
 from typing import Any
 
@@ -18,7 +17,7 @@ import torch
 from tqdm import tqdm
 
 import mjcov
-from mjcov import checkpoint
+from mjcov import checkpoint, runlog
 from mjcov.config import EnvConfig
 from mjcov.machine import describe_machine, usable_cpus
 from mjcov.runconfig import INVOCATION_ONLY
@@ -211,9 +210,8 @@ class StopOnSignal:
 
 def setting_changes(saved: dict[str, Any], current: dict[str, Any]) -> dict[str, list[Any]]:
     """The settings that differ between a checkpoint and this run: name -> [old, new]."""
-    saved, current = _plain(saved), _plain(current)
-    return {k: [saved.get(k), current.get(k)]
-            for k in checkpoint.env_differences(saved, current)}
+    return {k: [checkpoint.plain(saved.get(k)), checkpoint.plain(current.get(k))]
+            for k in checkpoint.differences(saved, current)}
 
 
 def describe_changes(changes: dict[str, list[Any]]) -> str:
@@ -221,17 +219,44 @@ def describe_changes(changes: dict[str, list[Any]]) -> str:
     return ", ".join(f"{k} {old!r} -> {new!r}" for k, (old, new) in changes.items())
 
 
-def _plain(settings: dict[str, Any]) -> dict[str, Any]:
-    """Tuples as lists, so settings compare (and print) the same before and after a save."""
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()}
+def merge_changes(first: dict[str, list[Any]],
+                  then: dict[str, list[Any]]) -> dict[str, list[Any]]:
+    """The changes of two resumes in a row as one: name -> [before both, after both]."""
+    merged = dict(first) | {k: [first.get(k, [old])[0], new] for k, (old, new) in then.items()}
+    return {k: v for k, v in merged.items() if v[0] != v[1]}
 
 
-def segment(step: int, changed: dict[str, list[Any]]) -> dict[str, Any]:
-    """One entry of a run's history: the step it (re)started at, the machine and version
-    it ran on, and the settings it changed on resume. Training is bit for bit only on one
-    kind of CPU, so a resumed run says where each part of it was made."""
+UNRECORDED = "unrecorded"
+"""The machine and version of a run's part trained before mjcov kept a run's history."""
+
+
+def segment(step: int, changed: dict[str, list[Any]], device: str,
+            obs_matmul: str) -> dict[str, Any]:
+    """One entry of a run's history: the step this process (re)started it at, the
+    machine, version, device and first-layer matmul dtype it runs with, and the settings
+    its resume changed. Training is bit for bit only on one kind of CPU (--obs-matmul
+    auto is bfloat16 where the CPU has AMX), so a run says where each part was made."""
     return {"from_step": step, "machine": describe_machine(),
-            "mjcov_version": mjcov.__version__, "changed": changed}
+            "mjcov_version": mjcov.__version__, "device": device,
+            "obs_matmul_dtype": obs_matmul, "changed": changed}
+
+
+def unrecorded_segment() -> dict[str, Any]:
+    """The history entry of a run's part trained before mjcov kept a history."""
+    return {"from_step": 0, "machine": UNRECORDED, "mjcov_version": UNRECORDED,
+            "device": UNRECORDED, "obs_matmul_dtype": UNRECORDED, "changed": {}}
+
+
+def extend_history(history: list[dict[str, Any]] | None,
+                   part: dict[str, Any]) -> list[dict[str, Any]]:
+    """A resumed run's history with its new ``part``. A checkpoint from before the history
+    was kept gets an unrecorded first part; a last part that trained no steps (it starts
+    where ``part`` does) gives way to ``part``, which takes over its changes."""
+    earlier = list(history or [unrecorded_segment()])
+    if earlier[-1]["from_step"] == part["from_step"]:
+        last = earlier.pop()
+        part = part | {"changed": merge_changes(last["changed"], part["changed"])}
+    return [*earlier, part]
 
 
 def progress_bar(cfg: Any, initial: int) -> tqdm:
@@ -257,7 +282,8 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
         kwargs |= {k: getattr(current, k) for k in explicit & names}
         return type(current)(**kwargs)
 
-    train = merged(cfg, saved.get("train_config", {}), {"out": str(Path(cfg.resume).parent)})
+    out = {} if "out" in explicit else {"out": str(runlog.resume_dir(cfg.resume))}
+    train = merged(cfg, saved.get("train_config", {}), out)
     train = dataclasses.replace(train, **{k: getattr(cfg, k) for k in INVOCATION_ONLY})
     agent = merged(td3, saved["td3_config"], {})
     given_env = {k: v for k, v in env_cfg.to_kwargs().items() if k in explicit}

@@ -30,7 +30,7 @@ def main() -> int:
     slim = {k: v for k, v in ckpt.items() if k not in ("format", "format_version")}
     slim["networks"] = {"actor": ckpt["networks"]["actor"]}
     slim["optimisers"] = {}
-    slim["replay_path"] = None
+    slim["replay_file"] = None  # no replay buffer travels with it
     path = checkpoint.save(a.dst, slim)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB) from {a.src}")
     return 0

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mjcov import checkpoint
+from mjcov import checkpoint, trainutil
 from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
 from mjcov.machine import describe_machine
@@ -84,32 +85,82 @@ def test_resume_of_a_checkpoint_older_than_an_env_argument(tmp_path: Path) -> No
     assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == 200
 
 
-def test_a_resumed_run_records_where_and_with_what_each_part_trained(tmp_path: Path) -> None:
-    """The history in config.json and the checkpoint: each part's first step, machine and
-    changed settings (a resume may change the learner's settings, e.g. gamma)."""
+def test_a_resumed_run_records_where_and_with_what_each_part_trained(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The history in config.json and the checkpoint: each part's first step, machine,
+    device, matmul dtype and changed settings (a resume may change gamma, e.g.)."""
     def cfg(steps: int, **over: object) -> TrainConfig:
         return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
                            eval_episodes=1, buffer_size=500, out=str(tmp_path),
                            resume=str(tmp_path / LATEST) if steps > 100 else None,
                            **(QUIET | over))
-    here = describe_machine()
+
+    def parts() -> list[tuple[int, str, dict]]:
+        return [(h["from_step"], h["machine"], h["changed"])
+                for h in checkpoint.load(tmp_path / LATEST)["history"]]
+    here, g995 = describe_machine(), TD3Config(hidden_sizes=(64, 64), gamma=0.995)
     train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
-    assert [(h["from_step"], h["machine"], h["changed"])
-            for h in checkpoint.load(tmp_path / LATEST)["history"]] == [(0, here, {})]
+    assert parts() == [(0, here, {})]
+    first = checkpoint.load(tmp_path / LATEST)["history"][0]
+    assert (first["device"], first["obs_matmul_dtype"]) == ("cpu", "torch.float32")
+    monkeypatch.setattr(trainutil, "describe_machine", lambda: "another CPU")
     lines: list[str] = []
-    train(cfg(200, change_task=True), TD3Config(hidden_sizes=(64, 64), gamma=0.995),
-          EnvConfig(time_limit_factor=2.0), env_fn=PointGoal, log=lines.append)
+    train(cfg(200, change_task=True), g995, EnvConfig(time_limit_factor=2.0),
+          env_fn=PointGoal, log=lines.append)
     assert "the learner's settings changed on resume: gamma 0.99 -> 0.995" in lines
     changed = {"gamma": [0.99, 0.995], "time_limit_factor": [3.0, 2.0]}
-    history = [(h["from_step"], h["machine"], h["changed"])
-               for h in json.loads((tmp_path / "config.json").read_text())["history"]]
-    assert history == [(0, here, {}), (100, here, changed)]
+    assert parts() == [(0, here, {}), (100, "another CPU", changed)]
+    history = json.loads((tmp_path / "config.json").read_text())["history"]
+    assert [(h["from_step"], h["machine"], h["changed"]) for h in history] == parts()
+    train(cfg(300), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
+          log=lambda s: None)
+    assert parts() == [(0, here, {}), (100, "another CPU", changed), (200, "another CPU", {})]
     ck = checkpoint.load(tmp_path / LATEST)
-    assert ck["history"][1]["changed"] == changed
     del ck["history"]  # a checkpoint from before the history was kept
     checkpoint.save(tmp_path / LATEST, ck)
-    train(cfg(300), TD3Config(hidden_sizes=(64, 64), gamma=0.995),
-          EnvConfig(time_limit_factor=2.0), env_fn=PointGoal, log=lambda s: None)
-    history = checkpoint.load(tmp_path / LATEST)["history"]
-    assert [(h["from_step"], h["machine"]) for h in history] == [(0, "unrecorded"), (200, here)]
-    assert history[1]["changed"] == {}
+    train(cfg(400), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
+          log=lambda s: None)
+    old = checkpoint.load(tmp_path / LATEST)["history"]
+    assert old[0] == trainutil.unrecorded_segment() and len(old) == 2
+    assert (old[1]["from_step"], old[1]["changed"]) == (300, {})
+
+
+def test_history_of_resumes_that_trained_no_steps() -> None:
+    """A part that trained no steps (resumed, then stopped at once) gives way to the next,
+    which keeps its changes; changes that cancel out vanish."""
+    def part(step: int, changed: dict) -> dict:
+        return {"from_step": step, "machine": "m", "changed": changed}
+    history = [part(0, {}), part(100, {"gamma": [0.99, 0.995]})]
+    assert trainutil.extend_history(history, part(200, {"tau": [0.005, 0.01]})) == [
+        *history, part(200, {"tau": [0.005, 0.01]})]
+    assert trainutil.extend_history(history, part(100, {"tau": [0.005, 0.01]})) == [
+        part(0, {}), part(100, {"gamma": [0.99, 0.995], "tau": [0.005, 0.01]})]
+    assert trainutil.extend_history(history, part(100, {"gamma": [0.995, 0.99]})) == [
+        part(0, {}), part(100, {})]
+    assert trainutil.extend_history(history, part(100, {"gamma": [0.995, 0.9]})) == [
+        part(0, {}), part(100, {"gamma": [0.99, 0.9]})]
+    assert trainutil.extend_history(None, part(50, {})) == [
+        trainutil.unrecorded_segment(), part(50, {})]
+
+
+def test_setting_changes_compare_tuples_and_lists_alike() -> None:
+    assert trainutil.setting_changes({"a": (1, 2), "b": 1}, {"a": [1, 2], "b": 2, "c": 3}) == {
+        "b": [1, 2], "c": [None, 3]}
+    assert trainutil.describe_changes({"b": [1, 2]}) == "b 1 -> 2"
+
+
+def test_a_kept_checkpoint_resumes_only_into_a_new_folder(tmp_path: Path) -> None:
+    """Continuing checkpoints/step-<N>.pt in its run's folder would write over that run's
+    later latest.pt and metrics: it needs an explicit out."""
+    cfg = TrainConfig(total_steps=100, learning_starts=50, eval_every=100, eval_episodes=1,
+                      buffer_size=500, out=str(tmp_path / "run"), keep_checkpoints=True,
+                      **QUIET)
+    train(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    kept = tmp_path / "run" / "checkpoints" / "step-100.pt"
+    again = dataclasses.replace(cfg, total_steps=200, resume=str(kept), out=None)
+    with pytest.raises(ValueError, match=r"kept checkpoint: give --out DIR.*run holds the"):
+        Trainer(again, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    train(dataclasses.replace(again, out=str(tmp_path / "on")), SMALL, EnvConfig(),
+          env_fn=PointGoal, log=lambda s: None)
+    assert checkpoint.load(tmp_path / "on" / LATEST)["counters"]["step"] == 200
+    assert checkpoint.load(tmp_path / "run" / LATEST)["counters"]["step"] == 100

@@ -313,6 +313,12 @@ def test_cli_signal_saves_latest_and_resume_continues(tmp_path: Path, sig: signa
     assert r.returncode == 0, r.stderr
     assert f"at step {step}" in r.stdout and "replay buffer restored" in r.stdout
     assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == step + 100
+    kept = tmp_path / "checkpoints" / "step-1.pt"  # continuing it here would overwrite
+    kept.parent.mkdir()
+    kept.write_bytes((tmp_path / LATEST).read_bytes())
+    assert_one_line_error(cli("--resume", kept), f"--resume {kept} is a kept checkpoint")
+    r = cli("--resume", kept, "--out", tmp_path / "again", "--total-steps", step + 200)
+    assert r.returncode == 0 and (tmp_path / "again" / LATEST).exists(), r.stderr
 
 
 MJCOV = ["--grid-size", "40", "--total-steps", "300", "--learning-starts", "100",
