@@ -136,18 +136,29 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
     if differ := differences(saved, env_kwargs, env_keys):
         key = differ[0]
         raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
-                              f"{saved.get(key)!r} in the checkpoint, "
-                              f"{env_kwargs.get(key)!r} here")
+                              f"{plain(saved.get(key))!r} in the checkpoint, "
+                              f"{plain(env_kwargs.get(key))!r} here")
     for name, want in (("obs_dim", obs_dim), ("act_dim", act_dim)):
         have = ckpt[name]
         if have != want:
             raise CheckpointError(f"{path}: incompatible checkpoint: {name}={have} in the "
                                   f"checkpoint, {want} for this env")
-    for key in SHAPE_FIELDS:
-        have, want = plain(ckpt["td3_config"].get(key)), plain(td3_config.get(key))
-        if have != want:
-            raise CheckpointError(f"{path}: incompatible checkpoint: {key}={have!r} in the "
-                                  f"checkpoint, {want!r} here")
+    if differ := differences(ckpt["td3_config"], td3_config, SHAPE_FIELDS):
+        key = differ[0]
+        raise CheckpointError(f"{path}: incompatible checkpoint: {key}="
+                              f"{plain(ckpt['td3_config'].get(key))!r} in the checkpoint, "
+                              f"{plain(td3_config.get(key))!r} here")
+
+
+def check_resumable(ckpt: dict[str, Any], path: str | Path, networks: Collection[str],
+                    optimisers: Collection[str]) -> None:
+    """A checkpoint to resume must hold every network and optimiser; an exported policy
+    (scripts/export_policy.py) holds the actor only."""
+    missing = [n for n in networks if n not in ckpt["networks"]]
+    missing += [f"{n} optimiser" for n in optimisers if n not in ckpt["optimisers"]]
+    if missing:
+        raise CheckpointError(f"{path}: cannot resume a policy-only checkpoint (it has no "
+                              f"{', '.join(missing)}); mjcov-eval and mjcov-render take it")
 
 
 def differences(saved: dict[str, Any], current: dict[str, Any],

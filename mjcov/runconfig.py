@@ -28,7 +28,8 @@ class TrainConfig:
     seed: int = 0
     """Seed of the networks' init, exploration, replay sampling and training-map seeds."""
     out: str | None = field(default=None, metadata={"metavar": "DIR"})
-    """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder)."""
+    """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder, from
+    its latest.pt only)."""
     env_id: str = mjcov.ENV_ID
     """Gymnasium id of the env; the environment options apply to MjCoverage-v0 only."""
     learning_starts: int = 25_000
@@ -54,7 +55,8 @@ class TrainConfig:
     In mjcov-train, options not given take the checkpoint's values; TD3 options given (e.g.
     --gamma, not the network's shape) apply from here on (replayed n-step returns keep the
     old gamma). config.json's history lists each part of the run: its first step, machine,
-    device and changed env and TD3 settings. A kept checkpoints/step-<N>.pt needs --out."""
+    device and changed env and TD3 settings (not the training options). Any checkpoint
+    but a run folder's latest.pt (best.pt, a kept step-<N>.pt) needs --out."""
     change_task: bool = False
     """On resume, let the task's env arguments (obstacles, time limit, stall limit, reward
     weights) differ from the checkpoint's, e.g. for a curriculum; what the policy senses

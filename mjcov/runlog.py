@@ -21,6 +21,10 @@ CURVES_FILE = "curves.png"
 """Coverage rate and path length against training steps."""
 RUNS_DIR = "runs"
 """Where runs go when no output folder is given."""
+LATEST = "latest.pt"
+"""The newest checkpoint of a run (written at each evaluation and at exit)."""
+BEST = "best.pt"
+"""The checkpoint with the best evaluation: highest mean coverage, then shortest path."""
 CHECKPOINTS_DIR = "checkpoints"
 """The run's sub-folder of kept checkpoints (``--keep-checkpoints``): step-<N>.pt."""
 LEARNER_COLUMNS = ("q", "critic_loss", "preact_abs")
@@ -49,13 +53,15 @@ def run_dir_of(checkpoint: Path) -> Path:
 
 
 def resume_dir(checkpoint: str | Path) -> Path:
-    """The folder a resume without --out continues in: the checkpoint's own. A kept
-    checkpoint (checkpoints/step-<N>.pt) has none: continuing in its run's folder would
-    write over that run's later latest.pt, replay and metrics, so that needs --out."""
+    """The folder a resume without --out continues in: the checkpoint's own, and only
+    from that folder's latest.pt. Continuing best.pt, a kept checkpoints/step-<N>.pt or
+    an exported policy in place would write over the run's newer latest.pt, replay and
+    metrics, so those need --out."""
     path = Path(checkpoint)
-    if path.parent.name == CHECKPOINTS_DIR:
-        raise ValueError(f"--resume {path} is a kept checkpoint: give --out DIR, a new folder "
-                         f"for the continued run ({path.parent.parent} holds the original)")
+    if path.name != LATEST:
+        raise ValueError(f"--resume {path}: without --out a run continues only from its "
+                         f"folder's {LATEST}; give --out DIR, a new folder for the "
+                         f"continued run ({run_dir_of(path)} keeps the original)")
     return path.parent
 
 

@@ -27,15 +27,12 @@ from mjcov.machine import describe_machine
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import TrainConfig, TrainResult
+from mjcov.runlog import BEST, LATEST
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
                              describe_changes, extend_history, make_env, obs_layout,
                              progress_bar, rank, resolve_device, resolve_threads, rng_states,
                              segment, set_rng_states, setting_changes)
 
-LATEST = "latest.pt"
-"""The newest checkpoint of a run (written at each evaluation and at exit)."""
-BEST = "best.pt"
-"""The checkpoint with the best evaluation: highest mean coverage, then shortest path."""
 REPLAY_FILE = "replay.npz"
 """The replay buffer, saved beside latest.pt at exit when save_replay is on."""
 TRAIN_SEEDS = (2**31, 2**63)
@@ -51,6 +48,8 @@ class Trainer:
                  env_fn: Callable[[], gym.Env] | None = None,
                  log: Callable[[str], Any] = print) -> None:
         self.cfg, self.td3, self.env_cfg, self.log = cfg, td3, env_cfg, log
+        self.run_dir = (Path(cfg.out) if cfg.out else runlog.resume_dir(cfg.resume)
+                        if cfg.resume else runlog.default_run_dir(td3.algo))  # fails early
         # The env's arguments, saved in checkpoints; envs other than MjCoverage-v0 take none.
         self.env_kwargs = env_cfg.to_kwargs() if cfg.env_id == mjcov.ENV_ID else {}
         self.device = resolve_device(cfg.device)
@@ -91,8 +90,6 @@ class Trainer:
     def _open_run(self) -> None:
         """The run folder, the state a resume restores, the metrics log and config.json."""
         cfg = self.cfg
-        self.run_dir = (Path(cfg.out) if cfg.out else runlog.resume_dir(cfg.resume)
-                        if cfg.resume else runlog.default_run_dir(self.td3.algo))
         self.history = [self._segment({})]  # where and with what each part of it trained
         resume_step = self._restore(cfg.resume) if cfg.resume else None
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -100,6 +97,7 @@ class Trainer:
         runlog.write_config(self.run_dir, self._configs())
 
     def _segment(self, changed: dict[str, list[Any]]) -> dict[str, Any]:
+        """This process's part of the run's history."""
         return segment(self.step, changed, str(self.device), str(self.dtype))
 
     def _configs(self) -> dict[str, Any]:
@@ -259,6 +257,7 @@ class Trainer:
                                     env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
                                     act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),
                                     env_keys=POLICY_ARGS if self.cfg.change_task else None)
+        checkpoint.check_resumable(ckpt, path, NETS, OPTS)
         for n in NETS:
             checkpoint.load_state(getattr(self.nets, n), ckpt["networks"][n], path, n)
         for n, lr in zip(OPTS, (self.td3.actor_lr, self.td3.critic_lr)):

@@ -227,7 +227,8 @@ def merge_changes(first: dict[str, list[Any]],
 
 
 UNRECORDED = "unrecorded"
-"""The machine and version of a run's part trained before mjcov kept a run's history."""
+"""Every field (machine, version, device, dtype) of a run's part trained before mjcov
+kept a run's history."""
 
 
 def segment(step: int, changed: dict[str, list[Any]], device: str,

@@ -259,6 +259,7 @@ def test_exported_policy_loads_and_is_small(tmp_path):
     full = checkpoint.load(src)  # a trainer's checkpoint also holds critics and optimisers
     full["networks"]["critic"] = {"w": torch.zeros(256, 256)}
     full["optimisers"] = {"critic": {"state": {0: {"exp_avg": torch.zeros(256, 256)}}}}
+    full["history"], full["replay_file"] = [{"from_step": 0, "machine": "m"}], "replay.npz"
     checkpoint.save(src, full)
     dst = tmp_path / "slim.pt"
     r = subprocess.run([sys.executable, str(Path(__file__).parent.parent / "scripts" /
@@ -266,6 +267,7 @@ def test_exported_policy_loads_and_is_small(tmp_path):
     assert r.returncode == 0, r.stderr
     slim = checkpoint.load(dst)
     assert set(slim["networks"]) == {"actor"} and not slim["optimisers"]
+    assert slim["history"] == full["history"] and slim["replay_file"] is None
     assert dst.stat().st_size < src.stat().st_size / 4
     policy = load_checkpoint_policy(dst)
     assert policy.act(np.zeros(int(slim["obs_dim"]), np.float32), {}).shape == (2,)

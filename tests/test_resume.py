@@ -122,7 +122,17 @@ def test_a_resumed_run_records_where_and_with_what_each_part_trained(
           log=lambda s: None)
     old = checkpoint.load(tmp_path / LATEST)["history"]
     assert old[0] == trainutil.unrecorded_segment() and len(old) == 2
-    assert (old[1]["from_step"], old[1]["changed"]) == (300, {})
+    assert old[0].keys() == old[1].keys() and (old[1]["from_step"], old[1]["changed"]) == (
+        300, {})
+    ck = checkpoint.load(tmp_path / LATEST)  # a field removed since, one added since
+    ck["td3_config"]["retired_option"] = 1
+    del ck["td3_config"]["n_step"]
+    checkpoint.save(tmp_path / LATEST, ck)
+    lines.clear()
+    train(cfg(500), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
+          log=lines.append)
+    assert checkpoint.load(tmp_path / LATEST)["history"][-1]["changed"] == {}
+    assert not [line for line in lines if "settings changed" in line]
 
 
 def test_history_of_resumes_that_trained_no_steps() -> None:
@@ -149,17 +159,27 @@ def test_setting_changes_compare_tuples_and_lists_alike() -> None:
     assert trainutil.describe_changes({"b": [1, 2]}) == "b 1 -> 2"
 
 
-def test_a_kept_checkpoint_resumes_only_into_a_new_folder(tmp_path: Path) -> None:
-    """Continuing checkpoints/step-<N>.pt in its run's folder would write over that run's
-    later latest.pt and metrics: it needs an explicit out."""
+def test_only_latest_resumes_in_place_and_a_policy_only_checkpoint_not_at_all(
+        tmp_path: Path) -> None:
+    """Continuing best.pt or checkpoints/step-<N>.pt in its run's folder would write over
+    that run's later latest.pt and metrics: they need an explicit out."""
     cfg = TrainConfig(total_steps=100, learning_starts=50, eval_every=100, eval_episodes=1,
                       buffer_size=500, out=str(tmp_path / "run"), keep_checkpoints=True,
                       **QUIET)
     train(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
     kept = tmp_path / "run" / "checkpoints" / "step-100.pt"
     again = dataclasses.replace(cfg, total_steps=200, resume=str(kept), out=None)
-    with pytest.raises(ValueError, match=r"kept checkpoint: give --out DIR.*run holds the"):
-        Trainer(again, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    for other in (kept, tmp_path / "run" / "best.pt"):
+        with pytest.raises(ValueError, match=rf"without --out .* only from its folder's "
+                                             rf"latest.pt; .*\({tmp_path / 'run'} keeps"):
+            Trainer(dataclasses.replace(again, resume=str(other)), SMALL, EnvConfig(),
+                    env_fn=PointGoal, log=lambda s: None)
+    slim = checkpoint.load(kept)  # what scripts/export_policy.py keeps: the actor
+    slim["networks"], slim["optimisers"] = {"actor": slim["networks"]["actor"]}, {}
+    checkpoint.save(tmp_path / "slim.pt", slim)
+    with pytest.raises(checkpoint.CheckpointError, match="cannot resume a policy-only"):
+        Trainer(dataclasses.replace(again, resume=str(tmp_path / "slim.pt"), out="x"), SMALL,
+                EnvConfig(), env_fn=PointGoal, log=lambda s: None)
     train(dataclasses.replace(again, out=str(tmp_path / "on")), SMALL, EnvConfig(),
           env_fn=PointGoal, log=lambda s: None)
     assert checkpoint.load(tmp_path / "on" / LATEST)["counters"]["step"] == 200

@@ -316,7 +316,7 @@ def test_cli_signal_saves_latest_and_resume_continues(tmp_path: Path, sig: signa
     kept = tmp_path / "checkpoints" / "step-1.pt"  # continuing it here would overwrite
     kept.parent.mkdir()
     kept.write_bytes((tmp_path / LATEST).read_bytes())
-    assert_one_line_error(cli("--resume", kept), f"--resume {kept} is a kept checkpoint")
+    assert_one_line_error(cli("--resume", kept), f"--resume {kept}: without --out")
     r = cli("--resume", kept, "--out", tmp_path / "again", "--total-steps", step + 200)
     assert r.returncode == 0 and (tmp_path / "again" / LATEST).exists(), r.stderr
 
