@@ -28,6 +28,12 @@ SHAPE_FIELDS = ("algo", "hidden_sizes")
 """TD3Config fields that decide the networks' shapes: they must match to resume."""
 
 
+NETWORKS = ("actor", "critic", "actor_target", "critic_target")
+"""The networks a trainer's checkpoint holds, by name."""
+OPTIMISERS = ("actor", "critic")
+"""The optimisers a trainer's checkpoint holds, by the network they train."""
+
+
 class CheckpointError(Exception):
     """A checkpoint that is missing, unreadable, foreign or does not fit; one-line message."""
 
@@ -150,12 +156,11 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
                               f"{plain(td3_config.get(key))!r} here")
 
 
-def check_resumable(ckpt: dict[str, Any], path: str | Path, networks: Collection[str],
-                    optimisers: Collection[str]) -> None:
+def check_resumable(ckpt: dict[str, Any], path: str | Path) -> None:
     """A checkpoint to resume must hold every network and optimiser; an exported policy
     (scripts/export_policy.py) holds the actor only."""
-    missing = [n for n in networks if n not in ckpt["networks"]]
-    missing += [f"{n} optimiser" for n in optimisers if n not in ckpt["optimisers"]]
+    missing = [n for n in NETWORKS if n not in ckpt["networks"]]
+    missing += [f"{n} optimiser" for n in OPTIMISERS if n not in ckpt["optimisers"]]
     if missing:
         raise CheckpointError(f"{path}: cannot resume a policy-only checkpoint (it has no "
                               f"{', '.join(missing)}); mjcov-eval and mjcov-render take it")

@@ -61,7 +61,7 @@ def resume_dir(checkpoint: str | Path) -> Path:
     if path.name != LATEST:
         raise ValueError(f"--resume {path}: without --out a run continues only from its "
                          f"folder's {LATEST}; give --out DIR, a new folder for the "
-                         f"continued run ({run_dir_of(path)} keeps the original)")
+                         f"continued run, so that the original is not written over")
     return path.parent
 
 

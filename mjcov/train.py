@@ -37,8 +37,7 @@ REPLAY_FILE = "replay.npz"
 """The replay buffer, saved beside latest.pt at exit when save_replay is on."""
 TRAIN_SEEDS = (2**31, 2**63)
 """Training episodes reset with seeds drawn from [low, high)."""
-NETS = ("actor", "critic", "actor_target", "critic_target")
-OPTS = ("actor", "critic")
+NETS, OPTS = checkpoint.NETWORKS, checkpoint.OPTIMISERS
 
 
 class Trainer:
@@ -257,7 +256,7 @@ class Trainer:
                                     env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
                                     act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),
                                     env_keys=POLICY_ARGS if self.cfg.change_task else None)
-        checkpoint.check_resumable(ckpt, path, NETS, OPTS)
+        checkpoint.check_resumable(ckpt, path)
         for n in NETS:
             checkpoint.load_state(getattr(self.nets, n), ckpt["networks"][n], path, n)
         for n, lr in zip(OPTS, (self.td3.actor_lr, self.td3.critic_lr)):

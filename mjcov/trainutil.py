@@ -276,6 +276,7 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
     unless this invocation says --change-task (runconfig.INVOCATION_ONLY).
     """
     saved = checkpoint.load(cfg.resume)
+    checkpoint.check_resumable(saved, cfg.resume)
 
     def merged(current: Any, saved_fields: dict[str, Any], extra: dict[str, Any]) -> Any:
         names = {f.name for f in dataclasses.fields(current)}

@@ -170,15 +170,16 @@ def test_only_latest_resumes_in_place_and_a_policy_only_checkpoint_not_at_all(
     kept = tmp_path / "run" / "checkpoints" / "step-100.pt"
     again = dataclasses.replace(cfg, total_steps=200, resume=str(kept), out=None)
     for other in (kept, tmp_path / "run" / "best.pt"):
-        with pytest.raises(ValueError, match=rf"without --out .* only from its folder's "
-                                             rf"latest.pt; .*\({tmp_path / 'run'} keeps"):
+        with pytest.raises(ValueError, match="without --out a run continues only from its "
+                                             "folder's latest.pt; give --out DIR"):
             Trainer(dataclasses.replace(again, resume=str(other)), SMALL, EnvConfig(),
                     env_fn=PointGoal, log=lambda s: None)
     slim = checkpoint.load(kept)  # what scripts/export_policy.py keeps: the actor
     slim["networks"], slim["optimisers"] = {"actor": slim["networks"]["actor"]}, {}
     checkpoint.save(tmp_path / "slim.pt", slim)
     with pytest.raises(checkpoint.CheckpointError, match="cannot resume a policy-only"):
-        Trainer(dataclasses.replace(again, resume=str(tmp_path / "slim.pt"), out="x"), SMALL,
+        Trainer(dataclasses.replace(again, resume=str(tmp_path / "slim.pt"),
+                                    out=str(tmp_path / "x")), SMALL,
                 EnvConfig(), env_fn=PointGoal, log=lambda s: None)
     train(dataclasses.replace(again, out=str(tmp_path / "on")), SMALL, EnvConfig(),
           env_fn=PointGoal, log=lambda s: None)

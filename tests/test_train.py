@@ -317,6 +317,10 @@ def test_cli_signal_saves_latest_and_resume_continues(tmp_path: Path, sig: signa
     kept.parent.mkdir()
     kept.write_bytes((tmp_path / LATEST).read_bytes())
     assert_one_line_error(cli("--resume", kept), f"--resume {kept}: without --out")
+    slim = checkpoint.load(kept)  # an exported policy: refused first, --out or not
+    slim["networks"], slim["optimisers"] = {"actor": slim["networks"]["actor"]}, {}
+    checkpoint.save(kept.parent / "policy.pt", slim)
+    assert_one_line_error(cli("--resume", kept.parent / "policy.pt"), "policy-only")
     r = cli("--resume", kept, "--out", tmp_path / "again", "--total-steps", step + 200)
     assert r.returncode == 0 and (tmp_path / "again" / LATEST).exists(), r.stderr
 
