@@ -23,7 +23,6 @@ import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
 from mjcov.config import POLICY_ARGS, EnvConfig
-from mjcov.machine import describe_machine
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import TrainConfig, TrainResult
@@ -37,7 +36,6 @@ REPLAY_FILE = "replay.npz"
 """The replay buffer, saved beside latest.pt at exit when save_replay is on."""
 TRAIN_SEEDS = (2**31, 2**63)
 """Training episodes reset with seeds drawn from [low, high)."""
-NETS, OPTS = checkpoint.NETWORKS, checkpoint.OPTIMISERS
 
 
 class Trainer:
@@ -100,12 +98,13 @@ class Trainer:
         return segment(self.step, changed, str(self.device), str(self.dtype))
 
     def _configs(self) -> dict[str, Any]:
+        """config.json: the settings, and where this part runs (its history entry's)."""
+        here = {k: self.history[-1][k]
+                for k in ("device", "obs_matmul_dtype", "machine", "mjcov_version")}
         return {"train": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
                 "td3": dataclasses.asdict(self.td3), "env": self.env_kwargs,
-                "obs_dim": self.obs_dim, "act_dim": self.act_dim, "device": str(self.device),
-                "obs_matmul_dtype": str(self.dtype),
+                "obs_dim": self.obs_dim, "act_dim": self.act_dim, **here,
                 "torch_threads": "auto" if self.tuner else torch.get_num_threads(),
-                "machine": describe_machine(), "mjcov_version": mjcov.__version__,
                 "history": self.history}
 
     # ----- the loop -------------------------------------------------------------------
@@ -239,8 +238,8 @@ class Trainer:
             "obs_layout": obs_layout(self.env, self.obs_dim),
             "td3_config": dataclasses.asdict(self.td3),
             "train_config": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
-            "networks": {n: getattr(self.nets, n).state_dict() for n in NETS},
-            "optimisers": {n: getattr(self.opts, n).state_dict() for n in OPTS},
+            "networks": {n: getattr(self.nets, n).state_dict() for n in checkpoint.NETWORKS},
+            "optimisers": {n: getattr(self.opts, n).state_dict() for n in checkpoint.OPTIMISERS},
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
                          "elapsed": self._clock()},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
@@ -257,9 +256,9 @@ class Trainer:
                                     act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),
                                     env_keys=POLICY_ARGS if self.cfg.change_task else None)
         checkpoint.check_resumable(ckpt, path)
-        for n in NETS:
+        for n in checkpoint.NETWORKS:
             checkpoint.load_state(getattr(self.nets, n), ckpt["networks"][n], path, n)
-        for n, lr in zip(OPTS, (self.td3.actor_lr, self.td3.critic_lr)):
+        for n, lr in zip(checkpoint.OPTIMISERS, (self.td3.actor_lr, self.td3.critic_lr)):
             opt = getattr(self.opts, n)
             checkpoint.load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
             for group in opt.param_groups:

@@ -48,11 +48,21 @@ def test_same_seed_same_weights_and_resume_is_deterministic(tmp_path: Path) -> N
     assert checkpoint.load(tmp_path / "c" / LATEST)["counters"]["step"] == 500
 
 
+def _small_run(out: Path, steps: int, **over: object) -> TrainConfig:
+    """A short quiet run of the toy task, evaluated every 100 steps."""
+    return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100, eval_episodes=1,
+                       buffer_size=500, out=str(out), **(QUIET | over))
+
+
+def _resuming(tmp_path: Path, steps: int, **over: object) -> TrainConfig:
+    """A run in tmp_path: fresh up to step 100, then resumed from its latest.pt."""
+    return _small_run(tmp_path, steps, resume=str(tmp_path / LATEST) if steps > 100 else None,
+                      **over)
+
+
 def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) -> None:
     def cfg(steps: int, **over: object) -> TrainConfig:
-        return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
-                           eval_episodes=1, buffer_size=500, out=str(tmp_path),
-                           **(QUIET | {"save_replay": True} | over))
+        return _small_run(tmp_path, steps, save_replay=True, **over)
     train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
     ck = checkpoint.load(tmp_path / LATEST)
     ck["best"] = {"step": 0, "coverage": 2.0, "path_length": 0.0, "return": 0.0}  # unbeatable
@@ -71,9 +81,7 @@ def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) ->
 def test_resume_of_a_checkpoint_older_than_an_env_argument(tmp_path: Path) -> None:
     """A checkpoint written before an env argument existed (open_map) ran with its default."""
     def cfg(steps: int) -> TrainConfig:
-        return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
-                           eval_episodes=1, buffer_size=500, out=str(tmp_path),
-                           resume=str(tmp_path / LATEST) if steps > 100 else None, **QUIET)
+        return _resuming(tmp_path, steps)
     train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
     ck = checkpoint.load(tmp_path / LATEST)
     del ck["env_kwargs"]["open_map"]
@@ -90,10 +98,7 @@ def test_a_resumed_run_records_where_and_with_what_each_part_trained(
     """The history in config.json and the checkpoint: each part's first step, machine,
     device, matmul dtype and changed settings (a resume may change gamma, e.g.)."""
     def cfg(steps: int, **over: object) -> TrainConfig:
-        return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100,
-                           eval_episodes=1, buffer_size=500, out=str(tmp_path),
-                           resume=str(tmp_path / LATEST) if steps > 100 else None,
-                           **(QUIET | over))
+        return _resuming(tmp_path, steps, **over)
 
     def parts() -> list[tuple[int, str, dict]]:
         return [(h["from_step"], h["machine"], h["changed"])
@@ -163,9 +168,7 @@ def test_only_latest_resumes_in_place_and_a_policy_only_checkpoint_not_at_all(
         tmp_path: Path) -> None:
     """Continuing best.pt or checkpoints/step-<N>.pt in its run's folder would write over
     that run's later latest.pt and metrics: they need an explicit out."""
-    cfg = TrainConfig(total_steps=100, learning_starts=50, eval_every=100, eval_episodes=1,
-                      buffer_size=500, out=str(tmp_path / "run"), keep_checkpoints=True,
-                      **QUIET)
+    cfg = _small_run(tmp_path / "run", 100, keep_checkpoints=True)
     train(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
     kept = tmp_path / "run" / "checkpoints" / "step-100.pt"
     again = dataclasses.replace(cfg, total_steps=200, resume=str(kept), out=None)
