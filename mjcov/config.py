@@ -94,7 +94,7 @@ class RewardConfig:
 
 
 POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame_skip",
-               "map_size", "map_scales", "open_map")
+               "map_size", "map_scales", "open_map", "compass")
 """Env arguments a trained policy brings to evaluation and rendering: what it senses and
 what its actions do, and its map size as a default. The rest (obstacles, time limit, goal,
 reward) is the task, which the caller sets: the same for every policy compared."""
@@ -129,6 +129,11 @@ class EnvConfig:
     """Add a third map channel: 1 where a map cell holds floor the ring saw free that has
     been neither covered nor sensed as obstacle since (max-pooled, so small uncovered
     islands stay visible at coarse scales). Off in v0's default observation."""
+    compass: bool = False
+    """Add a compass to the observation: the bearing (sin, cos, from the heading) and the
+    distance d / (d + max_range) to the nearest open floor cell (seen free by the ring,
+    neither covered nor sensed as obstacle since), and 1 while one is open (all 0 once
+    none is). Off in v0's default observation."""
 
     def __post_init__(self) -> None:
         check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)
@@ -146,8 +151,9 @@ class EnvConfig:
             raise ValueError(f"map_scales={scales!r} must be powers of two >= 1")
         if list(scales) != sorted(set(scales)):
             raise ValueError(f"map_scales={scales!r} must be strictly increasing")
-        if not isinstance(self.open_map, bool):
-            raise ValueError(f"open_map={self.open_map!r} must be True or False")
+        for name in ("open_map", "compass"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> "EnvConfig":

@@ -139,15 +139,18 @@ class MultiScaleMaps:
     With ``open_map``, a third channel is 1 where a map cell holds any *open* fine cell
     (seen free by the ring, neither covered nor sensed as obstacle since): max-pooled, not
     averaged, so that a small island left uncovered stays visible at the coarse scales.
+    ``track_open`` keeps the open cells without the channel (for ``nearest_open``).
     """
 
     def __init__(self, grid_size: int, scales: tuple[int, ...], crop: int,
-                 cell_size: float, open_map: bool = False) -> None:
+                 cell_size: float, open_map: bool = False, track_open: bool = False) -> None:
         self.n, self.scales, self.crop, self.pad = grid_size, scales, crop, crop // 2 + 1
         self.open_map = open_map
+        self.tracks_open = open_map or track_open
         self.levels = [self._empty_level(s) for s in scales]
         self.sensed = np.zeros(grid_size * grid_size, dtype=bool)
-        cells = grid_size * grid_size if open_map else 0
+        cells = grid_size * grid_size if self.tracks_open else 0
+        self._centres = (np.arange(grid_size) + 0.5) * cell_size  # metres, per index
         self.known = np.zeros(cells, dtype=bool)  # seen free, covered or hit: never opens
         self.open = np.zeros(cells, dtype=bool)
         self._open_counts = [np.zeros(level.shape[1:], np.int32) for level in self.levels
@@ -178,7 +181,7 @@ class MultiScaleMaps:
     def cover(self, cells: list[int]) -> None:
         """Add newly covered fine cells: the coverage channel, and they are no longer open."""
         self._add(COVERAGE, cells)
-        if self.open_map:
+        if self.tracks_open:
             self._close(cells)
 
     def add_obstacle_hits(self, cells: list[int]) -> None:
@@ -189,13 +192,13 @@ class MultiScaleMaps:
                 self.sensed[k] = True
                 new.append(k)
         self._add(OBSTACLES, new)
-        if self.open_map:
+        if self.tracks_open:
             self._close(new)
 
     def see_free(self, cells: np.ndarray) -> None:
         """Open the fine cells (flat indices, repeats allowed) the ring saw free, unless
-        already known (nothing to do without ``open_map``)."""
-        if not self.open_map:
+        already known (nothing to do unless open cells are tracked)."""
+        if not self.tracks_open:
             return
         cells = np.asarray(cells, dtype=np.intp)
         fresh = np.unique(cells[~self.known[cells]])
@@ -213,6 +216,8 @@ class MultiScaleMaps:
 
     def _count(self, cells: list[int], delta: int) -> None:
         """Change the open-cell count of each map cell by ``delta`` per fine cell."""
+        if not self.open_map:
+            return
         n, pad = self.n, self.pad
         for k in cells:
             i, j = divmod(k, n)
@@ -221,6 +226,17 @@ class MultiScaleMaps:
                 c = count[a, b] + delta
                 count[a, b] = c
                 level[OPEN, a, b] = 1.0 if c > 0 else 0.0
+
+    def nearest_open(self, x: float, y: float) -> tuple[float, float] | None:
+        """Offset (dx, dy) in metres from (x, y) to the centre of the nearest open cell,
+        straight-line; None when no cell is open (or open cells are not tracked)."""
+        idx = np.flatnonzero(self.open)
+        if idx.size == 0:
+            return None
+        dx = self._centres[idx // self.n] - x
+        dy = self._centres[idx % self.n] - y
+        k = int(np.argmin(dx * dx + dy * dy))
+        return float(dx[k]), float(dy[k])
 
     def crops(self, x: float, y: float, out: np.ndarray) -> None:
         """Write the crops centred on (x, y) into ``out`` of shape (levels, channels, S, S)."""

@@ -18,6 +18,8 @@ from mjcov.sim import UPRIGHT_MIN, Simulation
 
 MOTION_FEATURES = ("forward_speed", "yaw_rate", "sin_yaw", "cos_yaw", "last_left", "last_right")
 """Names of the motion part of the observation, in order."""
+COMPASS_FEATURES = ("sin_bearing", "cos_bearing", "distance", "any_open")
+"""Names of the compass part of the observation (with ``compass``), in order."""
 ARENA_SLACK = 0.5
 """Metres beyond the walls at which the robot counts as having left the arena."""
 
@@ -50,9 +52,12 @@ class CoverageEnv(gym.Env):
       channel 2: 1 where the map cell holds any floor cell the ring saw free (up to a cell
       short of a hit) that is not covered or sensed as obstacle since. Map cell = scale x
       cell_size. The size does not grow with grid_size.
+    - ``compass`` (4, only with ``compass``): towards the nearest open floor cell (as in
+      channel 2), straight-line: sin and cos of its bearing from the heading, its
+      distance d / (d + max_range), and 1; all 0 while no cell is open.
 
     With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070; ``open_map`` adds
-    len(map_scales) * map_size**2.
+    len(map_scales) * map_size**2, ``compass`` 4.
 
     ## Rewards
     The paper's equation (1) plus a collision term, each in ``info`` as ``reward_<name>``
@@ -95,8 +100,8 @@ class CoverageEnv(gym.Env):
     A bad value raises ValueError naming the argument and its accepted range.
 
     ## Version History
-    - v0: initial version (added later, off by default: the ``frontier_weight`` term and
-      the ``open_map`` channel).
+    - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
+      ``open_map`` channel and the ``compass``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -111,7 +116,7 @@ class CoverageEnv(gym.Env):
         self.frame_skip = cfg.frame_skip
         self.robot = robot_dims()
         self.obs_layout = _obs_layout(cfg)
-        dim = self.obs_layout["maps"][1]
+        dim = max(stop for _, stop, _ in self.obs_layout.values())
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._max_yaw_rate = 2.0 * self.robot.max_speed / (2.0 * self.robot.half_track)
@@ -128,7 +133,8 @@ class CoverageEnv(gym.Env):
                               cfg.frame_skip)
         n, c = cfg.world.grid_size, cfg.world.cell_size
         self.grid = CoverageGrid(self.layout.reachable)
-        self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size, c, cfg.open_map)
+        self.maps = MultiScaleMaps(n, cfg.map_scales, cfg.map_size, c, cfg.open_map,
+                                   track_open=cfg.compass)
         self.ring = Ring(self.model, self.data, cfg.num_rangefinders, cfg.max_range)
         self.footprint = Footprint(self.model, self.data, self.robot.radius, c, n)
         w, self._area = 2.0 * self.robot.radius, self.layout.reachable_area
@@ -218,7 +224,7 @@ class CoverageEnv(gym.Env):
         self.maps.cover(self.grid.mark(self.footprint.cast(x, y)))
         self.ranges, origin = self.ring.cast()
         self.maps.add_obstacle_hits(self.ring.hit_cells(self.ranges, origin, c, n))
-        if cfg.open_map:
+        if self.maps.tracks_open:
             self.maps.see_free(self.ring.free_cells(self.ranges, origin, c, n))
         lay, obs = self.obs_layout, self._obs
         inv = 1.0 / cfg.max_range
@@ -230,6 +236,19 @@ class CoverageEnv(gym.Env):
             speed, yaw_rate, math.sin(yaw), math.cos(yaw), *self._action]
         a, b, shape = lay["maps"]
         self.maps.crops(x, y, obs[a:b].reshape(shape))
+        if cfg.compass:
+            a, b, _ = lay["compass"]
+            obs[a:b] = self._compass(x, y, yaw)
+
+    def _compass(self, x: float, y: float, yaw: float) -> tuple[float, ...]:
+        """The compass part of the observation (see the class docstring)."""
+        target = self.maps.nearest_open(x, y)
+        if target is None:
+            return 0.0, 0.0, 0.0, 0.0
+        dx, dy = target
+        d = math.hypot(dx, dy)
+        bearing = math.atan2(dy, dx) - yaw
+        return math.sin(bearing), math.cos(bearing), d / (d + self.config.max_range), 1.0
 
     def _frontier_distance(self) -> float:
         """Metres to the nearest uncovered reachable cell: computed only when the
@@ -257,6 +276,8 @@ def _obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
     shapes = {"ranges": (cfg.num_rangefinders,), "motion": (len(MOTION_FEATURES),),
               "maps": (len(cfg.map_scales), len(map_channels(cfg.open_map)), cfg.map_size,
                        cfg.map_size)}
+    if cfg.compass:  # only then: the layouts of policies trained without it stay the same
+        shapes["compass"] = (len(COMPASS_FEATURES),)
     layout, start = {}, 0
     for name, shape in shapes.items():
         stop = start + math.prod(shape)

@@ -152,3 +152,25 @@ def test_default_maps_have_two_channels():
     maps.see_free(np.array([0]))
     maps.cover([0])
     assert maps.levels[0][COVERAGE, maps.pad, maps.pad] == 1.0
+
+
+def test_nearest_open_is_the_offset_to_the_closest_open_cell_centre():
+    maps = MultiScaleMaps(grid_size=4, scales=(1, 2), crop=4, cell_size=0.1, track_open=True)
+    assert maps.levels[0].shape[0] == 2          # tracked, but no open channel
+    assert maps.nearest_open(0.05, 0.05) is None  # nothing open yet
+    maps.see_free(np.array([5, 15]))             # cells (1, 1) and (3, 3)
+    dx, dy = maps.nearest_open(0.05, 0.05)       # (1, 1)'s centre is (0.15, 0.15)
+    assert dx == pytest.approx(0.1) and dy == pytest.approx(0.1)
+    dx, dy = maps.nearest_open(0.39, 0.30)       # (3, 3)'s centre is (0.35, 0.35)
+    assert dx == pytest.approx(-0.04) and dy == pytest.approx(0.05)
+    maps.cover([15])                             # covered: no longer a target
+    dx, dy = maps.nearest_open(0.39, 0.30)
+    assert dx == pytest.approx(-0.24) and dy == pytest.approx(-0.15)
+    maps.add_obstacle_hits([5])                  # sensed as obstacle: nothing left
+    assert maps.nearest_open(0.39, 0.30) is None
+
+
+def test_untracked_maps_have_no_open_cells():
+    maps = MultiScaleMaps(grid_size=4, scales=(1,), crop=4, cell_size=0.1)
+    maps.see_free(np.array([0, 1]))
+    assert not maps.tracks_open and maps.nearest_open(0.0, 0.0) is None

@@ -212,6 +212,7 @@ def test_grid_500_resets_and_steps():
     ({"alpha": float("nan")}, "alpha"), ({"beta": -1.0}, "beta"),
     ({"render_mode": "ansi"}, "render_mode"), ({"bogus": 1}, "bogus"),
     ({"open_map": 2}, "open_map"), ({"open_map": "false"}, "open_map"),
+    ({"compass": 1}, "compass"),
 ])
 def test_bad_arguments_fail_at_make_time(kwargs, name):
     with warnings.catch_warnings(), pytest.raises(ValueError, match=name):
