@@ -1,11 +1,17 @@
 """The compass part of the observation: towards the nearest open floor cell."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
 
+from mjcov import checkpoint, names
 from mjcov.env import COMPASS_FEATURES, CoverageEnv
+from mjcov.rollout import CheckpointPolicy, make_env, rollout
+from mjcov.vector import CoverageVectorEnv
 
 MAPS = {"map_size": 6, "map_scales": (1, 2, 4, 8, 16)}
 
@@ -50,8 +56,59 @@ def test_compass_points_at_the_nearest_open_cell_from_the_heading():
 def test_compass_reads_zero_when_no_cell_is_open():
     env = CoverageEnv(compass=True, **MAPS)
     env.reset(seed=1)
+    a, b, _ = env.obs_layout["compass"]
+    assert env._obs[a:b].tolist()[3] == 1.0
     env.maps.open[:] = False
-    assert env._compass(*env._pose) == (0.0, 0.0, 0.0, 0.0)
+    env.ring.free_cells = lambda *args: np.zeros(0, np.intp)  # the ring sees nothing new
+    env._sense()
+    assert env._obs[a:b].tolist() == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_compass_with_the_open_channel_passes_the_gymnasium_checker():
+    env = CoverageEnv(compass=True, open_map=True, **MAPS)
+    assert env.obs_layout["maps"][2] == (5, 3, 6, 6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=True)
+    env.reset(seed=4)
+    obs = _drive(env, 200)
+    assert env.observation_space.contains(obs)
+
+
+def test_vector_env_gives_the_single_envs_compass():
+    venv = CoverageVectorEnv(2, processes=1, compass=True, **MAPS)
+    singles = [CoverageEnv(compass=True, **MAPS) for _ in range(2)]
+    obs, _ = venv.reset(seed=5)
+    np.testing.assert_array_equal(obs, np.stack([e.reset(seed=5 + i)[0]
+                                                 for i, e in enumerate(singles)]))
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        act = rng.uniform(-1, 1, (2, 2)).astype(np.float32)
+        obs = venv.step(act)[0]
+        np.testing.assert_array_equal(obs, np.stack([e.step(act[i])[0]
+                                                     for i, e in enumerate(singles)]))
+    venv.close()
+
+
+def test_a_compass_policy_brings_its_compass_to_evaluation(tmp_path):
+    """POLICY_ARGS carries ``compass``: a checkpoint trained with it gets it back; the
+    shipped checkpoint, saved before the setting existed, keeps its layout."""
+    shipped = CheckpointPolicy.load(names.SHIPPED_CHECKPOINT)
+    assert "compass" not in make_env(shipped).unwrapped.obs_layout
+    ck = checkpoint.load(names.SHIPPED_CHECKPOINT)
+    ck["env_kwargs"]["compass"] = True
+    env = CoverageEnv(**{k: v for k, v in ck["env_kwargs"].items()
+                         if k in ("compass", "map_size", "map_scales", "grid_size")})
+    ck["obs_layout"], ck["obs_dim"] = env.obs_layout, env.observation_space.shape[0]
+    actor = ck["networks"]["actor"]  # the first layer is (inputs, units): 4 more inputs
+    actor["obs_layer.weight"] = torch.cat([actor["obs_layer.weight"], torch.zeros(4, 256)])
+    path = checkpoint.save(tmp_path / "compass.pt", ck)
+    policy = CheckpointPolicy.load(path)
+    assert policy.env_kwargs["compass"] is True
+    env = make_env(policy)
+    assert env.unwrapped.obs_layout["compass"][1] == env.observation_space.shape[0]
+    traj = rollout(env, policy, seed=0, max_steps=5)
+    assert traj.qpos.shape[0] == 6  # the reset and five steps
 
 
 def test_same_seed_same_compass_trajectory():
