@@ -130,7 +130,7 @@ class EnvConfig:
     been neither covered nor sensed as obstacle since (max-pooled, so small uncovered
     islands stay visible at coarse scales). Off in v0's default observation."""
     compass: bool = False
-    """Add a compass to the observation: the bearing (sin, cos, from the heading) and the
+    """Add a compass to the observation: the bearing (sin, cos, CCW from the heading) and the
     distance d / (d + max_range) to the nearest open floor cell (seen free by the ring,
     neither covered nor sensed as obstacle since), and 1 while one is open (all 0 once
     none is). Off in v0's default observation."""

@@ -53,7 +53,7 @@ class CoverageEnv(gym.Env):
       short of a hit) that is not covered or sensed as obstacle since. Map cell = scale x
       cell_size. The size does not grow with grid_size.
     - ``compass`` (4, only with ``compass``): towards the nearest open floor cell (as in
-      channel 2), straight-line: sin and cos of its bearing from the heading, its
+      channel 2), straight-line: sin and cos of its bearing from the heading (CCW), its
       distance d / (d + max_range), and 1; all 0 while no cell is open.
 
     With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070; ``open_map`` adds

@@ -43,10 +43,11 @@ def test_compass_points_at_the_nearest_open_cell_from_the_heading():
         x, y, yaw = env._pose
         open_cells = np.flatnonzero(env.maps.open)
         assert flag == 1.0 and open_cells.size > 0
-        i, j = np.divmod(open_cells, 40)
-        d = np.hypot((i + 0.5) * 0.1 - x, (j + 0.5) * 0.1 - y)
+        n, c = env.config.world.grid_size, env.config.world.cell_size
+        i, j = np.divmod(open_cells, n)
+        d = np.hypot((i + 0.5) * c - x, (j + 0.5) * c - y)
         k = int(np.argmin(d))
-        want = math.atan2((j[k] + 0.5) * 0.1 - y, (i[k] + 0.5) * 0.1 - x)
+        want = math.atan2((j[k] + 0.5) * c - y, (i[k] + 0.5) * c - x)
         got = yaw + math.atan2(sin_b, cos_b)  # the bearing is from the heading
         assert math.cos(got - want) == pytest.approx(1.0, abs=1e-5)
         assert sin_b ** 2 + cos_b ** 2 == pytest.approx(1.0, abs=1e-5)
@@ -101,7 +102,8 @@ def test_a_compass_policy_brings_its_compass_to_evaluation(tmp_path):
                          if k in ("compass", "map_size", "map_scales", "grid_size")})
     ck["obs_layout"], ck["obs_dim"] = env.obs_layout, env.observation_space.shape[0]
     actor = ck["networks"]["actor"]  # the first layer is (inputs, units): 4 more inputs
-    actor["obs_layer.weight"] = torch.cat([actor["obs_layer.weight"], torch.zeros(4, 256)])
+    weight = actor["obs_layer.weight"]
+    actor["obs_layer.weight"] = torch.cat([weight, torch.zeros(4, weight.shape[1])])
     path = checkpoint.save(tmp_path / "compass.pt", ck)
     policy = CheckpointPolicy.load(path)
     assert policy.env_kwargs["compass"] is True
