@@ -138,22 +138,23 @@ def check_compatible(ckpt: dict[str, Any], path: str | Path, *, env_id: str,
     if ckpt["env_id"] != env_id:
         raise CheckpointError(f"{path}: incompatible checkpoint: trained on env "
                               f"{ckpt['env_id']!r}, not {env_id!r}")
-    saved = ckpt["env_kwargs"]
-    if differ := differences(saved, env_kwargs, env_keys):
-        key = differ[0]
-        raise CheckpointError(f"{path}: incompatible checkpoint: env argument {key}="
-                              f"{plain(saved.get(key))!r} in the checkpoint, "
-                              f"{plain(env_kwargs.get(key))!r} here")
+    _refuse_difference(path, "env argument ", ckpt["env_kwargs"], env_kwargs, env_keys)
     for name, want in (("obs_dim", obs_dim), ("act_dim", act_dim)):
         have = ckpt[name]
         if have != want:
             raise CheckpointError(f"{path}: incompatible checkpoint: {name}={have} in the "
                                   f"checkpoint, {want} for this env")
-    if differ := differences(ckpt["td3_config"], td3_config, SHAPE_FIELDS):
+    _refuse_difference(path, "", ckpt["td3_config"], td3_config, SHAPE_FIELDS)
+
+
+def _refuse_difference(path: str | Path, what: str, saved: dict[str, Any],
+                       current: dict[str, Any], keys: Collection[str] | None) -> None:
+    """CheckpointError naming the first setting (of ``keys``) whose value differs."""
+    if differ := differences(saved, current, keys):
         key = differ[0]
-        raise CheckpointError(f"{path}: incompatible checkpoint: {key}="
-                              f"{plain(ckpt['td3_config'].get(key))!r} in the checkpoint, "
-                              f"{plain(td3_config.get(key))!r} here")
+        raise CheckpointError(f"{path}: incompatible checkpoint: {what}{key}="
+                              f"{plain(saved.get(key))!r} in the checkpoint, "
+                              f"{plain(current.get(key))!r} here")
 
 
 def check_resumable(ckpt: dict[str, Any], path: str | Path) -> None:

@@ -27,8 +27,8 @@ from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import TrainConfig, TrainResult
 from mjcov.runlog import BEST, LATEST
-from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
-                             describe_changes, extend_history, make_env, obs_layout,
+from mjcov.trainutil import (PLACE, ActionScaler, Evaluator, StopOnSignal, ThreadTuner,
+                             describe, describe_changes, extend_history, make_env, obs_layout,
                              progress_bar, rank, resolve_device, resolve_threads, rng_states,
                              segment, set_rng_states, setting_changes)
 
@@ -99,8 +99,7 @@ class Trainer:
 
     def _configs(self) -> dict[str, Any]:
         """config.json: the settings, and where this part runs (its history entry's)."""
-        here = {k: self.history[-1][k]
-                for k in ("device", "obs_matmul_dtype", "machine", "mjcov_version")}
+        here = {k: self.history[-1][k] for k in PLACE}
         return {"train": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
                 "td3": dataclasses.asdict(self.td3), "env": self.env_kwargs,
                 "obs_dim": self.obs_dim, "act_dim": self.act_dim, **here,

@@ -229,6 +229,8 @@ def merge_changes(first: dict[str, list[Any]],
 UNRECORDED = "unrecorded"
 """Every field (machine, version, device, dtype) of a run's part trained before mjcov
 kept a run's history."""
+PLACE = ("machine", "mjcov_version", "device", "obs_matmul_dtype")
+"""What a history entry records about where (and with what) its part of the run trained."""
 
 
 def segment(step: int, changed: dict[str, list[Any]], device: str,
@@ -237,15 +239,13 @@ def segment(step: int, changed: dict[str, list[Any]], device: str,
     machine, version, device and first-layer matmul dtype it runs with, and the settings
     its resume changed. Training is bit for bit only on one kind of CPU (--obs-matmul
     auto is bfloat16 where the CPU has AMX), so a run says where each part was made."""
-    return {"from_step": step, "machine": describe_machine(),
-            "mjcov_version": mjcov.__version__, "device": device,
-            "obs_matmul_dtype": obs_matmul, "changed": changed}
+    place = (describe_machine(), mjcov.__version__, device, obs_matmul)
+    return {"from_step": step, **dict(zip(PLACE, place, strict=True)), "changed": changed}
 
 
 def unrecorded_segment() -> dict[str, Any]:
     """The history entry of a run's part trained before mjcov kept a history."""
-    return {"from_step": 0, "machine": UNRECORDED, "mjcov_version": UNRECORDED,
-            "device": UNRECORDED, "obs_matmul_dtype": UNRECORDED, "changed": {}}
+    return {"from_step": 0, **dict.fromkeys(PLACE, UNRECORDED), "changed": {}}
 
 
 def extend_history(history: list[dict[str, Any]] | None,
