@@ -98,7 +98,7 @@ class RewardConfig:
 
 
 POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame_skip",
-               "map_size", "map_scales", "open_map", "compass")
+               "map_size", "map_scales", "open_map", "compass", "compass_route")
 """Env arguments a trained policy brings to evaluation and rendering: what it senses and
 what its actions do, and its map size as a default. The rest (obstacles, time limit, goal,
 reward) is the task, which the caller sets: the same for every policy compared."""
@@ -138,6 +138,11 @@ class EnvConfig:
     distance d / (d + max_range) to the nearest open floor cell (seen free by the ring,
     neither covered nor sensed as obstacle since), and 1 while one is open (all 0 once
     none is). Off in v0's default observation."""
+    compass_route: bool = False
+    """With compass: point it along the shortest route around the obstacles the ring has
+    sensed (4-connected, a cell clear of them, unknown floor free; mjcov.route) to the
+    nearest open cell it reaches, at a waypoint 5 cells along, and give the route's length
+    as the distance. Off: straight at the nearest open cell, through any box."""
 
     def __post_init__(self) -> None:
         check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)
@@ -155,9 +160,12 @@ class EnvConfig:
             raise ValueError(f"map_scales={scales!r} must be powers of two >= 1")
         if list(scales) != sorted(set(scales)):
             raise ValueError(f"map_scales={scales!r} must be strictly increasing")
-        for name in ("open_map", "compass"):
+        for name in ("open_map", "compass", "compass_route"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
+        if self.compass_route and not self.compass:
+            raise ValueError("compass_route=True needs compass=True (it changes what the "
+                             "compass points at)")
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> "EnvConfig":

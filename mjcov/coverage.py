@@ -286,3 +286,7 @@ class MultiScaleMaps:
     def sensed_grid(self) -> np.ndarray:
         """(N, N) bool view of the sensed obstacle cells."""
         return self.sensed.reshape(self.n, self.n)
+
+    def open_grid(self) -> np.ndarray:
+        """(N, N) bool view of the open cells (only while open cells are tracked)."""
+        return self.open.reshape(self.n, self.n)

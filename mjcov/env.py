@@ -8,7 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mjcov import worldgen
+from mjcov import route, worldgen
 from mjcov.config import EnvConfig
 from mjcov.coverage import CoverageGrid, MultiScaleMaps, map_channels
 from mjcov.mjcf import build_model, robot_dims
@@ -54,7 +54,9 @@ class CoverageEnv(gym.Env):
       cell_size. The size does not grow with grid_size.
     - ``compass`` (4, only with ``compass``): towards the nearest open floor cell (as in
       channel 2), straight-line: sin and cos of its bearing from the heading (CCW), its
-      distance d / (d + max_range), and 1; all 0 while no cell is open.
+      distance d / (d + max_range), and 1; all 0 while no cell is open. With
+      ``compass_route``, along a route around the sensed obstacles instead: the bearing of
+      a waypoint on it and the route's length (mjcov.route); all 0 while none is reachable.
 
     With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070; ``open_map`` adds
     len(map_scales) * map_size**2, ``compass`` 4.
@@ -247,11 +249,15 @@ class CoverageEnv(gym.Env):
 
     def _compass(self, x: float, y: float, yaw: float) -> tuple[float, ...]:
         """The compass part of the observation (see the class docstring)."""
-        target = self.maps.nearest_open(x, y)
+        if self.config.compass_route:
+            target = route.offset(self.maps.sensed_grid(), self.maps.open_grid(),
+                                  self.config.world.cell_size, x, y)
+        else:
+            near = self.maps.nearest_open(x, y)
+            target = None if near is None else (*near, math.hypot(*near))
         if target is None:
             return 0.0, 0.0, 0.0, 0.0
-        dx, dy = target
-        d = math.hypot(dx, dy)
+        dx, dy, d = target
         bearing = math.atan2(dy, dx) - yaw
         return math.sin(bearing), math.cos(bearing), d / (d + self.config.max_range), 1.0
 
