@@ -10,16 +10,14 @@ import numpy as np
 
 from mjcov import route, worldgen
 from mjcov.config import EnvConfig
-from mjcov.coverage import CoverageGrid, MultiScaleMaps, map_channels
+from mjcov.coverage import CoverageGrid, MultiScaleMaps
 from mjcov.mjcf import build_model, robot_dims
+from mjcov.observation import COMPASS_FEATURES, MOTION_FEATURES, compass_reading, obs_layout
 from mjcov.reward import reward_terms
 from mjcov.sensors import Footprint, Ring
 from mjcov.sim import UPRIGHT_MIN, Simulation
 
-MOTION_FEATURES = ("forward_speed", "yaw_rate", "sin_yaw", "cos_yaw", "last_left", "last_right")
-"""Names of the motion part of the observation, in order."""
-COMPASS_FEATURES = ("sin_bearing", "cos_bearing", "distance", "any_open")
-"""Names of the compass part of the observation (with ``compass``), in order."""
+__all__ = ["COMPASS_FEATURES", "MOTION_FEATURES", "CoverageEnv"]  # the features: as before
 ARENA_SLACK = 0.5
 """Metres beyond the walls at which the robot counts as having left the arena."""
 
@@ -121,7 +119,7 @@ class CoverageEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": round(1.0 / cfg.control_period)}
         self.frame_skip = cfg.frame_skip
         self.robot = robot_dims()
-        self.obs_layout = _obs_layout(cfg)
+        self.obs_layout = obs_layout(cfg)
         dim = max(stop for _, stop, _ in self.obs_layout.values())
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -255,11 +253,7 @@ class CoverageEnv(gym.Env):
         else:
             near = self.maps.nearest_open(x, y)
             target = None if near is None else (*near, math.hypot(*near))
-        if target is None:
-            return 0.0, 0.0, 0.0, 0.0
-        dx, dy, d = target
-        bearing = math.atan2(dy, dx) - yaw
-        return math.sin(bearing), math.cos(bearing), d / (d + self.config.max_range), 1.0
+        return compass_reading(target, yaw, self.config.max_range)
 
     def _frontier_distance(self) -> float:
         """Metres to the nearest uncovered reachable cell: computed only when the
@@ -280,21 +274,6 @@ class CoverageEnv(gym.Env):
                 "collisions": self.collisions, "ranges": np.array(self.ranges),
                 "steps": self.steps, "max_episode_steps": self.max_episode_steps,
                 "physics_unstable": unstable}
-
-
-def _obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
-    """Name -> (start, stop, shape) of each part of the flat observation."""
-    shapes = {"ranges": (cfg.num_rangefinders,), "motion": (len(MOTION_FEATURES),),
-              "maps": (len(cfg.map_scales), len(map_channels(cfg.open_map)), cfg.map_size,
-                       cfg.map_size)}
-    if cfg.compass:  # only then: the layouts of policies trained without it stay the same
-        shapes["compass"] = (len(COMPASS_FEATURES),)
-    layout, start = {}, 0
-    for name, shape in shapes.items():
-        stop = start + math.prod(shape)
-        layout[name] = (start, stop, shape)
-        start = stop
-    return layout
 
 
 def _check_action(action: Any) -> tuple[float, float]:

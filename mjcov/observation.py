@@ -1,0 +1,44 @@
+"""The flat observation's layout, and the compass reading: pure Python, no physics.
+
+The env writes each part into its slice (``CoverageEnv.obs_layout``); policies and the
+networks read the same layout from a checkpoint.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mjcov.config import EnvConfig
+from mjcov.coverage import map_channels
+
+MOTION_FEATURES = ("forward_speed", "yaw_rate", "sin_yaw", "cos_yaw", "last_left", "last_right")
+"""Names of the motion part of the observation, in order."""
+COMPASS_FEATURES = ("sin_bearing", "cos_bearing", "distance", "any_open")
+"""Names of the compass part of the observation (with ``compass``), in order."""
+
+
+def obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
+    """Name -> (start, stop, shape) of each part of the flat observation."""
+    shapes = {"ranges": (cfg.num_rangefinders,), "motion": (len(MOTION_FEATURES),),
+              "maps": (len(cfg.map_scales), len(map_channels(cfg.open_map)), cfg.map_size,
+                       cfg.map_size)}
+    if cfg.compass:  # only then: the layouts of policies trained without it stay the same
+        shapes["compass"] = (len(COMPASS_FEATURES),)
+    layout, start = {}, 0
+    for name, shape in shapes.items():
+        stop = start + math.prod(shape)
+        layout[name] = (start, stop, shape)
+        start = stop
+    return layout
+
+
+def compass_reading(target: tuple[float, float, float] | None, yaw: float,
+                    max_range: float) -> tuple[float, float, float, float]:
+    """The compass features for a target at offset (dx, dy) metres and distance d (straight
+    or along a route): sin and cos of its bearing from the heading, d / (d + max_range)
+    and 1; all 0 without a target."""
+    if target is None:
+        return 0.0, 0.0, 0.0, 0.0
+    dx, dy, d = target
+    bearing = math.atan2(dy, dx) - yaw
+    return math.sin(bearing), math.cos(bearing), d / (d + max_range), 1.0
