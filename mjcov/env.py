@@ -105,7 +105,8 @@ class CoverageEnv(gym.Env):
 
     ## Version History
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
-      ``open_map`` channel, the ``compass`` and the ``border_weight`` term).
+      ``open_map`` channel, the ``compass``, the ``border_weight`` term and the route
+      compass, ``compass_route``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
