@@ -140,9 +140,10 @@ class EnvConfig:
     none is). Off in v0's default observation."""
     compass_route: bool = False
     """With compass: point it along the shortest route around the obstacles the ring has
-    sensed (4-connected, a cell clear of them, unknown floor free; mjcov.route) to the
-    nearest open cell it reaches, at a waypoint 5 cells along, and give the route's length
-    as the distance. Off: straight at the nearest open cell, through any box."""
+    sensed (4-connected, the chassis radius clear of them and of the walls, unknown floor
+    free; mjcov.route) to the nearest open cell it reaches, at a waypoint 0.5 m along, and
+    read as d the distance to the waypoint plus the route beyond it. Off: straight at the
+    nearest open cell, through any box."""
 
     def __post_init__(self) -> None:
         check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)

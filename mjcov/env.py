@@ -17,7 +17,8 @@ from mjcov.reward import reward_terms
 from mjcov.sensors import Footprint, Ring
 from mjcov.sim import UPRIGHT_MIN, Simulation
 
-__all__ = ["COMPASS_FEATURES", "MOTION_FEATURES", "CoverageEnv"]  # the features: as before
+__all__ = ["COMPASS_FEATURES", "MOTION_FEATURES", "CoverageEnv"]  # the names: as before
+# (the feature names live in mjcov.observation; importing them from here still works)
 ARENA_SLACK = 0.5
 """Metres beyond the walls at which the robot counts as having left the arena."""
 
@@ -54,7 +55,8 @@ class CoverageEnv(gym.Env):
       channel 2), straight-line: sin and cos of its bearing from the heading (CCW), its
       distance d / (d + max_range), and 1; all 0 while no cell is open. With
       ``compass_route``, along a route around the sensed obstacles instead: the bearing of
-      a waypoint on it and the route's length (mjcov.route); all 0 while none is reachable.
+      a waypoint 0.5 m along it, and as d the distance to the waypoint plus the route
+      beyond it (mjcov.route); all 0 while no open cell is reachable.
 
     With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070; ``open_map`` adds
     len(map_scales) * map_size**2, ``compass`` 4.
@@ -120,6 +122,7 @@ class CoverageEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": round(1.0 / cfg.control_period)}
         self.frame_skip = cfg.frame_skip
         self.robot = robot_dims()
+        self._route_cells = route.cells_for(self.robot.radius, cfg.world.cell_size)
         self.obs_layout = obs_layout(cfg)
         dim = max(stop for _, stop, _ in self.obs_layout.values())
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), np.float32)
@@ -250,7 +253,7 @@ class CoverageEnv(gym.Env):
         """The compass part of the observation (see the class docstring)."""
         if self.config.compass_route:
             target = route.offset(self.maps.sensed_grid(), self.maps.open_grid(),
-                                  self.config.world.cell_size, x, y)
+                                  self.config.world.cell_size, x, y, self._route_cells)
         else:
             near = self.maps.nearest_open(x, y)
             target = None if near is None else (*near, math.hypot(*near))

@@ -3,7 +3,7 @@
 The straight compass points at the nearest open floor through any box in between, so a
 policy that follows it drives into the box. A route goes around what the ring has
 sensed: a wavefront (breadth first, 4-connected) grows from the robot's cell through
-cells the chassis fits in, unknown floor counting as free, until it reaches an open cell
+cells the chassis centre can be in, unknown floor counting as free, until it reaches an open cell
 (seen free, not covered or sensed since); the compass then points at a waypoint a few
 cells along the route back from there. Pure numpy, no physics: the env calls
 :func:`plan` with its :class:`mjcov.coverage.MultiScaleMaps` grids.
@@ -15,21 +15,27 @@ from typing import NamedTuple
 
 import numpy as np
 
-AHEAD_CELLS = 5
-"""The waypoint lies this many cells along the route (or at its end, if shorter)."""
-CLEARANCE_CELLS = 1
-"""Cells within this many cells (8-neighbourhood) of a sensed obstacle count as blocked,
-unless they are open: the chassis radius is 1.5 cells, and a ring hit is a surface cell."""
-START_SLACK = 2
-"""Around the robot's cell, within this many cells, only the sensed cells themselves are
-blocked: a robot pressed against a box starts inside the clearance band."""
+AHEAD_M = 0.5
+"""The waypoint lies this far along the route, in metres (or at its end, if nearer)."""
+
+
+class RouteCells(NamedTuple):
+    """The route's sizes in cells of the grid (:func:`cells_for`)."""
+
+    clearance: int
+    """Cells within this many cells (8-neighbourhood) of a sensed obstacle, or of the arena's
+    edge, are blocked unless open: there the chassis centre cannot be. Around the robot's
+    own cell, within this many cells, only sensed cells are: a robot pressed against a box
+    starts inside the band and must be able to leave it."""
+    ahead: int
+    """The waypoint lies this many steps along the route (or at its end)."""
 
 
 class Route(NamedTuple):
-    """A planned route, in cells of the (N, N) grid."""
+    """A planned route, in cells of the (N0, N1) grid."""
 
     waypoint: tuple[int, int]
-    """The cell the compass points at: AHEAD_CELLS along the route, or its end."""
+    """The cell the compass points at: ``ahead`` steps along the route, or its end."""
     target: tuple[int, int]
     """The open cell the route ends at."""
     length: int
@@ -38,7 +44,13 @@ class Route(NamedTuple):
     """Steps of the route beyond the waypoint (0 when the waypoint is the target)."""
 
 
-def inflate(blocked: np.ndarray, cells: int = CLEARANCE_CELLS) -> np.ndarray:
+def cells_for(radius: float, cell: float) -> RouteCells:
+    """The clearance (the chassis radius in whole cells: 1 for 0.15 m on 0.1 m cells) and
+    the look-ahead (AHEAD_M) in cells of size ``cell``."""
+    return RouteCells(int(radius / cell + 1e-9), max(1, round(AHEAD_M / cell)))
+
+
+def inflate(blocked: np.ndarray, cells: int) -> np.ndarray:
     """``blocked`` grown by ``cells`` in all 8 directions (a square dilation)."""
     out = blocked
     for _ in range(cells):
@@ -51,13 +63,16 @@ def inflate(blocked: np.ndarray, cells: int = CLEARANCE_CELLS) -> np.ndarray:
     return out.copy() if out is blocked else out
 
 
-def passable(sensed: np.ndarray, open_cells: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """Cells a route may use: clear of the sensed obstacles by CLEARANCE_CELLS (open cells
-    always, the robot's surroundings within START_SLACK unless sensed themselves)."""
-    free = ~inflate(sensed) | open_cells
+def passable(sensed: np.ndarray, open_cells: np.ndarray, start: tuple[int, int],
+             clearance: int) -> np.ndarray:
+    """Cells a route may use: ``clearance`` cells clear of the sensed obstacles and of the
+    arena's edge, or open, or near the robot and not sensed (see RouteCells)."""
+    (n0, n1), c = sensed.shape, clearance
+    walled = np.ones((n0 + 2 * c, n1 + 2 * c), bool)  # beyond the edge: the arena's walls
+    walled[c:c + n0, c:c + n1] = sensed
+    free = ~inflate(walled, c)[c:c + n0, c:c + n1] | open_cells
     i, j = start
-    near = (slice(max(i - START_SLACK, 0), i + START_SLACK + 1),
-            slice(max(j - START_SLACK, 0), j + START_SLACK + 1))
+    near = (slice(max(i - c, 0), i + c + 1), slice(max(j - c, 0), j + c + 1))
     free[near] = ~sensed[near]
     return free
 
@@ -99,7 +114,7 @@ def _cells(bits: int, row: int) -> list[tuple[int, int]]:
 
 
 def trace_back(waves: list[int], target: tuple[int, int], start: tuple[int, int],
-               row: int, ahead: int = AHEAD_CELLS) -> tuple[int, int]:
+               row: int, ahead: int) -> tuple[int, int]:
     """The cell ``ahead`` steps from ``start`` on a shortest route to ``target`` (in the
     last wave): walking back from the target, each step goes to the neighbour in the wave
     before that lies nearest the start (so that the route hugs the straight line)."""
@@ -116,30 +131,37 @@ def trace_back(waves: list[int], target: tuple[int, int], start: tuple[int, int]
     return i, j
 
 
-def plan(sensed: np.ndarray, open_cells: np.ndarray, start: tuple[int, int]) -> Route | None:
+def plan(sensed: np.ndarray, open_cells: np.ndarray, start: tuple[int, int],
+         cells: RouteCells) -> Route | None:
     """The route from ``start`` to the nearest reachable open cell (by route length; ties
-    go to the one nearest in a straight line), or None when no open cell is reachable.
+    go to the one nearest in a straight line, then to the lowest (i, j)), or None when no
+    open cell is reachable.
 
-    ``sensed`` and ``open_cells`` are (N, N) bool grids, ``start`` the robot's cell."""
-    waves, hit = wavefront(passable(sensed, open_cells, start), start, open_cells)
+    ``sensed`` and ``open_cells`` are (N0, N1) bool grids, ``start`` the robot's cell."""
+    n0, n1 = sensed.shape
+    if not (0 <= start[0] < n0 and 0 <= start[1] < n1):
+        raise ValueError(f"start={start} lies outside the {n0} x {n1} grid")
+    free = passable(sensed, open_cells, start, cells.clearance)
+    waves, hit = wavefront(free, start, open_cells)
     row = sensed.shape[1] + 1
     if not hit:
         return None
     target = min(_cells(hit, row), key=lambda c: ((c[0] - start[0]) ** 2
                                                   + (c[1] - start[1]) ** 2, c))
     length = len(waves) - 1
-    waypoint = trace_back(waves, target, start, row)
-    return Route(waypoint, target, length, max(length - AHEAD_CELLS, 0))
+    waypoint = trace_back(waves, target, start, row, cells.ahead)
+    return Route(waypoint, target, length, max(length - cells.ahead, 0))
 
 
-def offset(sensed: np.ndarray, open_cells: np.ndarray, cell: float, x: float,
-           y: float) -> tuple[float, float, float] | None:
+def offset(sensed: np.ndarray, open_cells: np.ndarray, cell: float, x: float, y: float,
+           cells: RouteCells) -> tuple[float, float, float] | None:
     """What the route compass reads at (x, y) in metres: the offset (dx, dy) to the
     waypoint's centre and the route's length in metres (straight to the waypoint, then
-    one cell per step), or None when no open cell is reachable."""
+    one cell per step), or None when no open cell is reachable. A point outside the grid
+    plans from the nearest cell."""
     n0, n1 = sensed.shape
     start = (min(max(int(x / cell), 0), n0 - 1), min(max(int(y / cell), 0), n1 - 1))
-    route = plan(sensed, open_cells, start)
+    route = plan(sensed, open_cells, start, cells)
     if route is None:
         return None
     dx, dy = (route.waypoint[0] + 0.5) * cell - x, (route.waypoint[1] + 0.5) * cell - y
