@@ -102,10 +102,12 @@ def first_step(curve: list[tuple[int, float]], level: float) -> int | None:
 
 def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = None,
                 env_kwargs: dict[str, Any] | None = None, keep_path: bool = False,
-                measure: Callable[[Any], dict[str, Any]] | None = None) -> dict[str, Any]:
+                measure: Callable[[Any], dict[str, Any]] | None = None,
+                watch: Callable[[Any], None] | None = None) -> dict[str, Any]:
     """One episode of one policy on one world: the record, a coverage curve and, with
     ``keep_path``, the robot's positions (for the path figure). ``measure(env)``, called
-    on the env at the end, adds fields to the record (scripts/border_at_end.py)."""
+    on the env at the end, adds fields to the record (scripts/border_at_end.py);
+    ``watch(env)`` is called after every step (scripts/compass_agreement.py)."""
     from mjcov.env import CoverageEnv
 
     label, policy = make_policy(spec, seed)
@@ -124,6 +126,8 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
         thinking += time.perf_counter() - t
         obs, _, terminated, truncated, info = env.step(action)
         curve.append((info["steps"], info["coverage"], info["path_length"]))
+        if watch is not None:
+            watch(env)
         if keep_path:
             path.append(env.sim.pose()[:2])
         if terminated or truncated:

@@ -1,0 +1,67 @@
+"""scripts/compass_agreement.py: the route and straight compasses side by side, per step."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mjcov import names
+from mjcov.env import CoverageEnv
+from mjcov.evaluate import run_episode
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compass_agreement.py"
+sys.path.insert(0, str(SCRIPT.parent))
+import compass_agreement  # noqa: E402
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+
+
+def test_watch_sees_every_step_of_mjcov_evals_episode() -> None:
+    seen = []
+    record = run_episode("greedy", 16, 3, env_kwargs={"compass": True},
+                         watch=lambda env: seen.append(env.steps))
+    assert seen == list(range(1, record["steps"] + 1))
+    assert record["coverage"] == run_episode("greedy", 16, 3)["coverage"]
+
+
+def test_the_agreement_of_a_planners_episode() -> None:
+    r = _run("greedy", "--seeds", "3", "--grid-size", "16")
+    assert r.returncode == 0, r.stderr
+    row = json.loads(r.stdout.splitlines()[0])
+    assert row["episodes"] == 1 and row["steps"] > 100
+    assert 0.0 < row["apart"] < 1.0 and 0.0 < row["route_m"] < 3.0
+    assert row["route_m"] >= row["straight_m"] - 0.05  # a route is no shorter than a line
+
+
+def test_agreement_counts_bearings_apart_by_hand() -> None:
+    """Nothing sensed and one open cell: both compasses point at it (not apart); with a
+    wall sensed between, the route turns away (apart) and is longer."""
+    env = CoverageEnv(grid_size=16, compass=True, compass_route=True)
+    env.reset(seed=0)
+    env._pose = (0.45, 0.75, 0.0)  # cell (4, 7)
+    env.steps = compass_agreement.LATE  # counted as late
+    env.maps.sensed[:] = False
+    env.maps.open[:] = False
+    env.maps.open_grid()[10, 7] = True
+    watch = compass_agreement.Agreement()
+    watch(env)
+    env.maps.sensed_grid()[7, 3:12] = True  # a wall across, between robot and target
+    watch(env)
+    assert watch.apart == [(True, False), (True, True)]
+    (_, r0, s0), (_, r1, s1) = watch.dists
+    assert r0 == pytest.approx(s0) and s1 == pytest.approx(s0) and r1 > s1 + 0.5
+
+
+@pytest.mark.parametrize("args, named", [
+    (("greedy", "--seeds", "5-1"), "5-1"),
+    (("greedy", "--grid-size", "0"), "grid_size=0"),
+    (("nosuch", "--seeds", "1"), "nosuch"),
+    ((f"td3:{names.SHIPPED_CHECKPOINT}", "--seeds", "1"), "trained without --compass"),
+])
+def test_bad_input_is_one_line(args, named) -> None:
+    r = _run(*args)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr, r.stderr
