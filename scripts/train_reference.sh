@@ -44,7 +44,8 @@
 # with MAPS=16; --utd-ratio 0.5; seventh: --change-task --time-limit-factor 3 with
 # --resume from a 400k checkpoint; eighth: --open-map with MAPS=6, RESUME_AT=200000;
 # tenth: --gamma 0.995 with MAPS=6, STEPS=200000; eleventh: --compass with MAPS=6,
-# STEPS=700000; twelfth: --compass --border-weight 4.0 with MAPS=6, STEPS=700000).
+# STEPS=700000; twelfth: --compass --border-weight 4.0 with MAPS=6, STEPS=700000;
+# thirteenth: --compass --compass-route with MAPS=6, STEPS=700000).
 # Further arguments go to mjcov-train after these (a later flag wins), e.g.
 #   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
 set -euo pipefail
