@@ -1,7 +1,11 @@
 """mjcov.route: routes around the sensed obstacles, and the route compass that reads them."""
 
 import collections
+import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,3 +234,16 @@ def test_the_env_compass_reads_the_route():
         bearing = math.atan2(want[1], want[0]) - yaw
         assert (sin_b, cos_b, flag) == pytest.approx((math.sin(bearing), math.cos(bearing), 1))
         assert dist == pytest.approx(want[2] / (want[2] + env.config.max_range), abs=1e-6)
+
+
+def test_bench_route_prints_a_row_per_case_and_refuses_a_bad_grid():
+    script = Path(__file__).resolve().parents[1] / "scripts" / "bench_route.py"
+    r = subprocess.run([sys.executable, str(script), "--grids", "16", "--reps", "1",
+                        "--calls", "1"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout.splitlines()[-1])["rows"]
+    assert [(row["grid"], row["case"]) for row in rows] == [(16, "random"), (16, "far")]
+    assert rows[1]["route_steps"] > 2 * (16 - 4) - 2 and all(row["route_us"] > 0 for row in rows)
+    r = subprocess.run([sys.executable, str(script), "--grids", "5"], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and "grid_size=5" in r.stderr and "Traceback" not in r.stderr
