@@ -139,10 +139,11 @@ class EnvConfig:
     neither covered nor sensed as obstacle since), and 1 while one is open (all 0 once
     none is). Off in v0's default observation."""
     compass_route: bool = False
-    """With compass: point it along the shortest route around the obstacles the ring has
-    sensed (4-connected, the chassis radius clear of them and of the walls, unknown floor
-    free; mjcov.route) to the nearest open cell it reaches, at a waypoint 0.5 m along, and
-    read as d the distance to the waypoint plus the route beyond it. Off: straight at the
+    """Needs compass. Point the compass along the shortest route around the obstacles the
+    ring has hit (cells within the chassis radius, rounded down to whole cells, of a hit or
+    of the arena's edge are blocked; unknown floor counts as free) to the nearest open cell
+    it reaches, at a waypoint about 0.5 m along, with the distance measured along the
+    route. Replanned every step; travels with a trained policy. Off: straight at the
     nearest open cell, through any box."""
 
     def __post_init__(self) -> None:

@@ -17,8 +17,8 @@ from mjcov.reward import reward_terms
 from mjcov.sensors import Footprint, Ring
 from mjcov.sim import UPRIGHT_MIN, Simulation
 
-__all__ = ["COMPASS_FEATURES", "MOTION_FEATURES", "CoverageEnv"]  # the names: as before
-# (the feature names live in mjcov.observation; importing them from here still works)
+__all__ = ["ARENA_SLACK", "COMPASS_FEATURES", "MOTION_FEATURES", "CoverageEnv"]
+# (the feature names are re-exported from mjcov.observation, where they now live)
 ARENA_SLACK = 0.5
 """Metres beyond the walls at which the robot counts as having left the arena."""
 

@@ -3,10 +3,12 @@
 The straight compass points at the nearest open floor through any box in between, so a
 policy that follows it drives into the box. A route goes around what the ring has
 sensed: a wavefront (breadth first, 4-connected) grows from the robot's cell through
-cells the chassis centre can be in, unknown floor counting as free, until it reaches an open cell
-(seen free, not covered or sensed since); the compass then points at a waypoint a few
-cells along the route back from there. Pure numpy, no physics: the env calls
-:func:`plan` with its :class:`mjcov.coverage.MultiScaleMaps` grids.
+cells the chassis centre can be in, unknown floor counting as free, until it reaches an
+open cell (seen free, not covered or sensed since); the compass then points at a
+waypoint a few cells along the route back from there. Pure numpy, no physics: the env
+calls :func:`offset` with its :class:`mjcov.coverage.MultiScaleMaps` grids. Unknown floor
+includes the inside of a box whose face the ring has hit only sparsely: a route can pass
+between hits more than 2 x clearance + 1 cells apart (4 at the defaults).
 """
 
 from __future__ import annotations
@@ -25,8 +27,8 @@ class RouteCells(NamedTuple):
     clearance: int
     """Cells within this many cells (8-neighbourhood) of a sensed obstacle, or of the arena's
     edge, are blocked unless open: there the chassis centre cannot be. Around the robot's
-    own cell, within this many cells, only sensed cells are: a robot pressed against a box
-    starts inside the band and must be able to leave it."""
+    own cell, within this many cells, only sensed cells are blocked: a robot pressed against
+    a box starts inside the band and must be able to leave it."""
     ahead: int
     """The waypoint lies this many steps along the route (or at its end)."""
 
@@ -92,7 +94,8 @@ def wavefront(free: np.ndarray, start: tuple[int, int],
     Returns the waves as bit sets (see :func:`_bits`), wave k holding the cells k steps
     from the start, and the targets in the last wave (0 when the wave died out first: no
     target reachable). Whole grids per shift, as big-int bit operations: a wave step
-    costs about a microsecond at grid 40."""
+    costs about a microsecond at grid 40, and grows with the grid's area (so a plan grows
+    with route length x area: scripts/bench_route.py)."""
     row = free.shape[1] + 1
     wave = 1 << (start[0] * row + start[1])
     waves, goal, left = [wave], _bits(targets), _bits(free) & ~wave

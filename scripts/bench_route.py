@@ -1,7 +1,8 @@
 """Benchmark the route compass's planner against the straight compass's nearest-cell search.
 
 On seeded random grids (5% of the cells sensed, 20% open, the robot in the middle) and on
-a far route (a wall across, one open cell in the far corner) at each grid size, times
+the longest route (a wall in the middle, the robot in one corner, the one open cell in
+the other: 2 (n - 4) steps) at each grid size, with the env's defaults, times
 ``mjcov.route.plan`` and ``MultiScaleMaps.nearest_open`` side by side in one loop, so the
 ratio route / straight holds under whatever else the machine runs. Medians over --reps
 repetitions of --calls calls each; prints a table and a JSON line.
@@ -16,19 +17,28 @@ import argparse
 import json
 import statistics
 import time
+from typing import Any
 
 import numpy as np
 
 from mjcov import route
-from mjcov.config import check_range
+from mjcov.config import EnvConfig, check_range
 from mjcov.coverage import MultiScaleMaps
+from mjcov.machine import describe_machine
+from mjcov.mjcf import robot_dims
 
-CELLS = route.cells_for(0.15, 0.1)
-"""The default robot on the default cells."""
+ENV = EnvConfig()
+"""The env's defaults: cell size, map scales and crop."""
+CELLS = route.cells_for(robot_dims().radius, ENV.world.cell_size)
+"""The route's clearance and look-ahead for the default robot on the default cells."""
+CASES = ("random", "far")
+"""The grids timed at each size (see the module docstring)."""
 
 
 def grids(n: int, case: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """(sensed, open) for a case: 'random' or 'far'."""
+    """(sensed, open) for a case of CASES."""
+    if case not in CASES:
+        raise ValueError(f"case={case!r}; accepted: {', '.join(CASES)}")
     if case == "random":
         sensed = rng.random((n, n)) < 0.05
         return sensed, (rng.random((n, n)) < 0.2) & ~sensed
@@ -38,13 +48,14 @@ def grids(n: int, case: str, rng: np.random.Generator) -> tuple[np.ndarray, np.n
     return sensed, open_cells
 
 
-def time_case(n: int, case: str, reps: int, calls: int) -> dict:
+def time_case(n: int, case: str, reps: int, calls: int) -> dict[str, Any]:
     """Median microseconds per call of both searches, and the route's length."""
     sensed, open_cells = grids(n, case, np.random.default_rng(0))
-    maps = MultiScaleMaps(n, (1, 2, 4, 8, 16), 6, 0.1, track_open=True)
+    cell = ENV.world.cell_size
+    maps = MultiScaleMaps(n, ENV.map_scales, ENV.map_size, cell, track_open=True)
     maps.open[:] = open_cells.reshape(-1)
     start = (n // 2, n // 2) if case == "random" else (2, 2)
-    x, y = (start[0] + 0.5) * 0.1, (start[1] + 0.5) * 0.1
+    x, y = (start[0] + 0.5) * cell, (start[1] + 0.5) * cell
     plan_us, near_us, ratios = [], [], []
     for _ in range(reps):
         t0 = time.perf_counter()
@@ -77,13 +88,13 @@ def main() -> None:
     except ValueError as e:
         ap.exit(2, f"bench_route.py: {e}\n")
     rows = [time_case(n, case, args.reps, args.calls)
-            for n in args.grids for case in ("random", "far")]
+            for n in args.grids for case in CASES]
     print(f"{'grid':>5s} {'case':>7s} {'steps':>6s} {'route us':>9s} {'straight us':>12s} "
           f"{'ratio':>6s}")
     for r in rows:
         print(f"{r['grid']:5d} {r['case']:>7s} {r['route_steps'] or 0:6d} {r['route_us']:9.1f} "
               f"{r['straight_us']:12.1f} {r['ratio']:6.2f}")
-    print(json.dumps({"bench": "route", "rows": rows}))
+    print(json.dumps({"bench": "route", "machine": describe_machine(), "rows": rows}))
 
 
 if __name__ == "__main__":

@@ -52,19 +52,24 @@ class Agreement:
         self.dists.append((late, by_route[2], math.hypot(*straight)))
 
     def record(self, env: Any) -> dict[str, Any]:
+        """The readings, for the episode's record (run_episode's ``measure``)."""
         return {"apart": self.apart, "dists": self.dists}
 
 
-def episode(job: tuple[str, int, int]) -> dict[str, Any]:
+def env_kwargs_for(spec: str) -> dict[str, Any]:
+    """What the env needs for both compasses: a planner runs with the open cells tracked;
+    a learned policy must have them already (ValueError otherwise)."""
+    _, policy = make_policy(spec, 0)
+    if not hasattr(policy, "env_kwargs"):
+        return {"compass": True}
+    if policy.env_kwargs.get("compass"):
+        return {}
+    raise ValueError(f"{spec}: trained without --compass (the compasses need its open cells)")
+
+
+def episode(job: "Job") -> dict[str, Any]:
     """One episode of one policy: mjcov-eval's record and the compasses' readings."""
-    spec, grid, seed = job
-    _, policy = make_policy(spec, seed)
-    if not hasattr(policy, "env_kwargs"):  # a planner: track the open cells
-        kwargs = {"compass": True}
-    elif policy.env_kwargs.get("compass"):
-        kwargs = {}
-    else:
-        raise ValueError(f"{spec}: trained without --compass (the compasses need its open cells)")
+    spec, grid, seed, kwargs = job
     agreement = Agreement()
     return run_episode(spec, grid, seed, env_kwargs=kwargs, measure=agreement.record,
                        watch=agreement)
@@ -82,7 +87,7 @@ def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
     """Shares of steps pointing elsewhere and median distances, all steps and late ones."""
     apart = [a for e in eps for a in e["apart"]]
     dists = [d for e in eps for d in e["dists"]]
-    return {"spec": spec, "episodes": len(eps), "steps": len(apart),
+    return {"spec": spec, "episodes": len(eps), "steps_compared": len(apart),
             "apart": _share([a for _, a in apart]),
             "apart_early": _share([a for late, a in apart if not late]),
             "apart_late": _share([a for late, a in apart if late]),
@@ -92,7 +97,11 @@ def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
             "straight_m_late": _median([s for late, _, s in dists if late])}
 
 
-def run(jobs: list[tuple[str, int, int]], workers: int) -> list[dict[str, Any]]:
+Job = tuple[str, int, int, dict[str, Any]]
+"""(policy spec, grid size, map seed, env kwargs) of one episode."""
+
+
+def run(jobs: list[Job], workers: int) -> list[dict[str, Any]]:
     """Every episode, in-process or on ``workers`` spawned processes (as mjcov-eval)."""
     if workers == 1:
         return [episode(job) for job in jobs]
@@ -103,7 +112,8 @@ def run(jobs: list[tuple[str, int, int]], workers: int) -> list[dict[str, Any]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("policies", nargs="+",
-                    help="mjcov-eval policy specs (td3:PATH trained with --compass, greedy, ...)")
+                    help="mjcov-eval policy specs (greedy, ..., or td3:PATH trained "
+                         "with --compass)")
     ap.add_argument("--seeds", default="1000-1004", help="map seeds, as mjcov-eval takes them")
     ap.add_argument("--grid-size", type=int, default=40, help="grid cells per side (8-500)")
     ap.add_argument("--workers", type=int, default=1, help="processes (1: in this one)")
@@ -113,7 +123,9 @@ def main() -> None:
         seeds = parse_seeds(args.seeds)
         check_range("grid_size", args.grid_size, 8, 500, integer=True)
         check_range("workers", args.workers, 1, 256, integer=True)
-        eps = run([(p, args.grid_size, s) for p in policies for s in seeds], args.workers)
+        kwargs = {p: env_kwargs_for(p) for p in policies}  # refused before any episode
+        eps = run([(p, args.grid_size, s, kwargs[p]) for p in policies for s in seeds],
+                  args.workers)
     except (ValueError, OSError) as e:  # a bad spec or checkpoint too (PolicyError)
         ap.exit(2, f"compass_agreement.py: {e}\n")
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
@@ -122,7 +134,7 @@ def main() -> None:
     print(f"{'policy':60s} {'steps':>6s} {'apart %':>8s} {'late %':>7s} "
           f"{'route m':>8s} {'straight m':>10s} {'late: route':>11s} {'straight':>9s}")
     for r in rows:
-        print(f"{r['spec']:60s} {r['steps']:6d} {100 * r['apart']:8.1f} "
+        print(f"{r['spec']:60s} {r['steps_compared']:6d} {100 * r['apart']:8.1f} "
               f"{100 * r['apart_late']:7.1f} {r['route_m']:8.2f} {r['straight_m']:10.2f} "
               f"{r['route_m_late']:11.2f} {r['straight_m_late']:9.2f}")
 

@@ -9,7 +9,8 @@ import torch
 from gymnasium.utils.env_checker import check_env
 
 from mjcov import checkpoint, names
-from mjcov.env import COMPASS_FEATURES, CoverageEnv
+from mjcov.env import CoverageEnv
+from mjcov.observation import COMPASS_FEATURES
 from mjcov.rollout import CheckpointPolicy, make_env, rollout
 from mjcov.vector import CoverageVectorEnv
 

@@ -32,7 +32,7 @@ def test_the_agreement_of_a_planners_episode() -> None:
     r = _run("greedy", "--seeds", "3", "--grid-size", "16")
     assert r.returncode == 0, r.stderr
     row = json.loads(r.stdout.splitlines()[0])
-    assert row["episodes"] == 1 and row["steps"] > 100
+    assert row["episodes"] == 1 and row["steps_compared"] > 100
     assert 0.0 < row["apart"] < 1.0 and 0.0 < row["route_m"] < 3.0
     assert row["route_m"] >= row["straight_m"] - 0.05  # a route is no shorter than a line
 

@@ -86,7 +86,8 @@ def test_cli_bad_checkpoints_are_one_line_errors(tmp_path: Path, kind: str) -> N
 @pytest.mark.parametrize("args, fragment", [
     (["--buffer-size", str(10**12)], "replay buffer capacity 1000000000000"),
     (["--gamma", "1.5"], "gamma=1.5"), (["--eval-episodes", "0"], "eval_episodes=0"),
-    (["--change-task"], "change_task=True needs resume")])
+    (["--change-task"], "change_task=True needs resume"),
+    (["--compass-route"], "compass_route=True needs compass=True")])
 def test_cli_bad_settings_are_one_line_errors(tmp_path: Path, args: list[str],
                                               fragment: str) -> None:
     assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", tmp_path, *args), fragment)
