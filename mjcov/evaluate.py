@@ -240,13 +240,22 @@ def _results(cfg: EvalConfig, jobs: list):
         return
     if cfg.backend == "ray":
         yield from _run_ray(jobs, cfg.address)
-    elif cfg.workers == 1:
-        yield from map(_run, jobs)
     else:
-        import multiprocessing as mp
+        yield from map_local(_run, jobs, cfg.workers)
 
-        with mp.get_context("spawn").Pool(min(cfg.workers, len(jobs))) as pool:
-            yield from pool.imap_unordered(_run, jobs)
+
+def map_local(fn: Callable[[Any], Any], jobs: list, workers: int,
+              ordered: bool = False) -> Iterator[Any]:
+    """``fn`` over ``jobs``: in this process with one worker, else on ``workers`` spawned
+    processes (results as they finish, or in the jobs' order with ``ordered``). ``fn``
+    must be importable by name (a module-level function) for the workers."""
+    if workers == 1:
+        yield from map(fn, jobs)
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
+        yield from (pool.imap if ordered else pool.imap_unordered)(fn, jobs)
 
 
 def _run_ray(jobs: list, address: str | None):

@@ -12,16 +12,15 @@ reachable area (m²) and border per uncovered m² (more compact uncovered pieces
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import multiprocessing as mp
 import statistics
 from typing import Any
 
-from mjcov.config import check_range
 from mjcov.coverage import count_border
-from mjcov.evaluate import parse_seeds, run_episode
+from mjcov.evaluate import map_local, run_episode
+
+from _episodes import parser, settings  # beside this script
 
 
 def left_uncovered(env) -> dict[str, float]:
@@ -51,28 +50,14 @@ def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
                 e["border_m"] / e["uncovered_m2"] for e in eps if e["uncovered_m2"] > 0)}
 
 
-def run(jobs: list[tuple[str, int, int]], workers: int) -> list[dict[str, Any]]:
-    """Every episode, in-process or on ``workers`` spawned processes (as mjcov-eval)."""
-    if workers == 1:
-        return [episode(job) for job in jobs]
-    with mp.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
-        return pool.map(episode, jobs)
-
-
 def main() -> None:
-    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("policies", nargs="+",
-                    help="mjcov-eval policy specs (td3:PATH, boustrophedon, ...)")
-    ap.add_argument("--seeds", default="1000-1019", help="map seeds, as mjcov-eval takes them")
-    ap.add_argument("--grid-size", type=int, default=40, help="grid cells per side (8-500)")
-    ap.add_argument("--workers", type=int, default=2, help="processes (1: in this one)")
+    ap = parser(__doc__, "mjcov-eval policy specs (td3:PATH, boustrophedon, ...)",
+                seeds="1000-1019", workers=2)
     args = ap.parse_args()
-    policies = list(dict.fromkeys(args.policies))  # each once
     try:
-        seeds = parse_seeds(args.seeds)
-        check_range("grid_size", args.grid_size, 8, 500, integer=True)
-        check_range("workers", args.workers, 1, 256, integer=True)
-        eps = run([(p, args.grid_size, s) for p in policies for s in seeds], args.workers)
+        policies, seeds = settings(args)
+        jobs = [(p, args.grid_size, s) for p in policies for s in seeds]
+        eps = list(map_local(episode, jobs, args.workers, ordered=True))
     except (ValueError, OSError) as e:  # a bad spec or checkpoint too (PolicyError)
         ap.exit(2, f"border_at_end.py: {e}\n")
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]

@@ -13,16 +13,15 @@ compass's open cells tracked; a learned policy must have been trained with ``--c
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import multiprocessing as mp
 import statistics
 from typing import Any
 
 from mjcov import route
-from mjcov.config import check_range
-from mjcov.evaluate import make_policy, parse_seeds, run_episode
+from mjcov.evaluate import make_policy, map_local, run_episode
+
+from _episodes import parser, settings  # beside this script
 
 LATE = 1000
 """Steps from which the late phase's figures are counted."""
@@ -67,7 +66,11 @@ def env_kwargs_for(spec: str) -> dict[str, Any]:
     raise ValueError(f"{spec}: trained without --compass (the compasses need its open cells)")
 
 
-def episode(job: "Job") -> dict[str, Any]:
+Job = tuple[str, int, int, dict[str, Any]]
+"""(policy spec, grid size, map seed, env kwargs) of one episode."""
+
+
+def episode(job: Job) -> dict[str, Any]:
     """One episode of one policy: mjcov-eval's record and the compasses' readings."""
     spec, grid, seed, kwargs = job
     agreement = Agreement()
@@ -97,35 +100,15 @@ def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
             "straight_m_late": _median([s for late, _, s in dists if late])}
 
 
-Job = tuple[str, int, int, dict[str, Any]]
-"""(policy spec, grid size, map seed, env kwargs) of one episode."""
-
-
-def run(jobs: list[Job], workers: int) -> list[dict[str, Any]]:
-    """Every episode, in-process or on ``workers`` spawned processes (as mjcov-eval)."""
-    if workers == 1:
-        return [episode(job) for job in jobs]
-    with mp.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
-        return pool.map(episode, jobs)
-
-
 def main() -> None:
-    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("policies", nargs="+",
-                    help="mjcov-eval policy specs (greedy, ..., or td3:PATH trained "
-                         "with --compass)")
-    ap.add_argument("--seeds", default="1000-1004", help="map seeds, as mjcov-eval takes them")
-    ap.add_argument("--grid-size", type=int, default=40, help="grid cells per side (8-500)")
-    ap.add_argument("--workers", type=int, default=1, help="processes (1: in this one)")
+    ap = parser(__doc__, "mjcov-eval policy specs (greedy, ..., or td3:PATH trained with "
+                "--compass)", seeds="1000-1004", workers=1)
     args = ap.parse_args()
-    policies = list(dict.fromkeys(args.policies))  # each once
     try:
-        seeds = parse_seeds(args.seeds)
-        check_range("grid_size", args.grid_size, 8, 500, integer=True)
-        check_range("workers", args.workers, 1, 256, integer=True)
+        policies, seeds = settings(args)
         kwargs = {p: env_kwargs_for(p) for p in policies}  # refused before any episode
-        eps = run([(p, args.grid_size, s, kwargs[p]) for p in policies for s in seeds],
-                  args.workers)
+        jobs = [(p, args.grid_size, s, kwargs[p]) for p in policies for s in seeds]
+        eps = list(map_local(episode, jobs, args.workers, ordered=True))
     except (ValueError, OSError) as e:  # a bad spec or checkpoint too (PolicyError)
         ap.exit(2, f"compass_agreement.py: {e}\n")
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
