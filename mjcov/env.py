@@ -247,17 +247,19 @@ class CoverageEnv(gym.Env):
         self.maps.crops(x, y, obs[a:b].reshape(shape))
         if cfg.compass:
             a, b, _ = lay["compass"]
-            obs[a:b] = self._compass(x, y, yaw)
+            obs[a:b] = compass_reading(self.compass_target(cfg.compass_route), yaw,
+                                       cfg.max_range)
 
-    def _compass(self, x: float, y: float, yaw: float) -> tuple[float, ...]:
-        """The compass part of the observation (see the class docstring)."""
-        if self.config.compass_route:
-            target = route.offset(self.maps.sensed_grid(), self.maps.open_grid(),
-                                  self.config.world.cell_size, x, y, self._route_cells)
-        else:
-            near = self.maps.nearest_open(x, y)
-            target = None if near is None else (*near, math.hypot(*near))
-        return compass_reading(target, yaw, self.config.max_range)
+    def compass_target(self, by_route: bool) -> tuple[float, float, float] | None:
+        """What a compass points at from the robot: the offset (dx, dy) and distance d in
+        metres, along a route around the sensed obstacles (mjcov.route) or straight, or
+        None when no open cell is (reachably) left. Needs the compass's open cells."""
+        x, y, _ = self._pose
+        if by_route:
+            return route.offset(self.maps.sensed_grid(), self.maps.open_grid(),
+                                self.config.world.cell_size, x, y, self._route_cells)
+        near = self.maps.nearest_open(x, y)
+        return None if near is None else (*near, math.hypot(*near))
 
     def _frontier_distance(self) -> float:
         """Metres to the nearest uncovered reachable cell: computed only when the

@@ -13,6 +13,7 @@ between hits more than 2 x clearance + 1 cells apart (4 at the defaults).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -168,4 +169,4 @@ def offset(sensed: np.ndarray, open_cells: np.ndarray, cell: float, x: float, y:
     if route is None:
         return None
     dx, dy = (route.waypoint[0] + 0.5) * cell - x, (route.waypoint[1] + 0.5) * cell - y
-    return dx, dy, float(np.hypot(dx, dy)) + route.beyond * cell
+    return dx, dy, math.hypot(dx, dy) + route.beyond * cell

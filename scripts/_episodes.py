@@ -1,12 +1,17 @@
 """What the per-episode scripts (border_at_end.py, compass_agreement.py) share: their
-command line of policies, map seeds, grid size and workers."""
+command line of policies, map seeds, grid size and workers, the episodes it asks for,
+and the averages over them."""
 
 from __future__ import annotations
 
 import argparse
+import math
+import statistics
+from collections.abc import Callable, Iterable
+from typing import Any
 
 from mjcov.config import check_range
-from mjcov.evaluate import parse_seeds
+from mjcov.evaluate import map_local, parse_seeds
 
 
 def parser(doc: str, policies_help: str, seeds: str, workers: int) -> argparse.ArgumentParser:
@@ -19,9 +24,31 @@ def parser(doc: str, policies_help: str, seeds: str, workers: int) -> argparse.A
     return ap
 
 
-def settings(args: argparse.Namespace) -> tuple[list[str], list[int]]:
-    """The policies (each once) and the seeds; ValueError names a bad value."""
-    seeds = parse_seeds(args.seeds)
-    check_range("grid_size", args.grid_size, 8, 500, integer=True)
-    check_range("workers", args.workers, 1, 256, integer=True)
-    return list(dict.fromkeys(args.policies)), seeds
+def run(ap: argparse.ArgumentParser, episode: Callable[[tuple], dict[str, Any]],
+        per_policy: Callable[[str], tuple] = lambda spec: ()) -> tuple[list[str], list[dict]]:
+    """The policies (each once) and ``episode((spec, grid, seed, *per_policy(spec)))`` for
+    each policy and seed, in order. A bad value, spec or checkpoint (ValueError, OSError,
+    from ``per_policy`` before any episode too) exits with one line and status 2."""
+    args = ap.parse_args()
+    try:
+        seeds = parse_seeds(args.seeds)
+        check_range("grid_size", args.grid_size, 8, 500, integer=True)
+        check_range("workers", args.workers, 1, 256, integer=True)
+        policies = list(dict.fromkeys(args.policies))
+        extra = {p: per_policy(p) for p in policies}
+        jobs = [(p, args.grid_size, s, *extra[p]) for p in policies for s in seeds]
+        return policies, list(map_local(episode, jobs, args.workers, ordered=True))
+    except (ValueError, OSError) as e:  # PolicyError is a ValueError
+        ap.exit(2, f"{ap.prog}: {e}\n")
+
+
+def mean(values: Iterable[float]) -> float:
+    """The mean, NaN when there is nothing to average."""
+    values = list(values)
+    return statistics.fmean(values) if values else math.nan
+
+
+def median(values: Iterable[float]) -> float:
+    """The median, NaN when there is nothing to take it of."""
+    values = list(values)
+    return statistics.median(values) if values else math.nan

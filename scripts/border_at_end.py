@@ -13,14 +13,12 @@ reachable area (m²) and border per uncovered m² (more compact uncovered pieces
 from __future__ import annotations
 
 import json
-import math
-import statistics
 from typing import Any
 
 from mjcov.coverage import count_border
-from mjcov.evaluate import map_local, run_episode
+from mjcov.evaluate import run_episode
 
-from _episodes import parser, settings  # beside this script
+from _episodes import mean, parser, run  # beside this script
 
 
 def left_uncovered(env) -> dict[str, float]:
@@ -36,30 +34,19 @@ def episode(job: tuple[str, int, int]) -> dict[str, Any]:
     return run_episode(spec, grid, seed, measure=left_uncovered)
 
 
-def _mean(values) -> float:
-    values = list(values)
-    return statistics.fmean(values) if values else math.nan
-
-
 def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
     """Means over one policy's episodes (border per m² over those that left floor)."""
-    return {"spec": spec, "episodes": len(eps), "coverage": _mean(e["coverage"] for e in eps),
-            "border_m": _mean(e["border_m"] for e in eps),
-            "uncovered_m2": _mean(e["uncovered_m2"] for e in eps),
-            "border_per_uncovered_m2": _mean(
+    return {"spec": spec, "episodes": len(eps), "coverage": mean(e["coverage"] for e in eps),
+            "border_m": mean(e["border_m"] for e in eps),
+            "uncovered_m2": mean(e["uncovered_m2"] for e in eps),
+            "border_per_uncovered_m2": mean(
                 e["border_m"] / e["uncovered_m2"] for e in eps if e["uncovered_m2"] > 0)}
 
 
 def main() -> None:
     ap = parser(__doc__, "mjcov-eval policy specs (td3:PATH, boustrophedon, ...)",
                 seeds="1000-1019", workers=2)
-    args = ap.parse_args()
-    try:
-        policies, seeds = settings(args)
-        jobs = [(p, args.grid_size, s) for p in policies for s in seeds]
-        eps = list(map_local(episode, jobs, args.workers, ordered=True))
-    except (ValueError, OSError) as e:  # a bad spec or checkpoint too (PolicyError)
-        ap.exit(2, f"border_at_end.py: {e}\n")
+    policies, eps = run(ap, episode)
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
     for r in rows:
         print(json.dumps(r))

@@ -15,13 +15,11 @@ from __future__ import annotations
 
 import json
 import math
-import statistics
 from typing import Any
 
-from mjcov import route
-from mjcov.evaluate import make_policy, map_local, run_episode
+from mjcov.evaluate import make_policy, run_episode
 
-from _episodes import parser, settings  # beside this script
+from _episodes import mean, median, parser, run  # beside this script
 
 LATE = 1000
 """Steps from which the late phase's figures are counted."""
@@ -37,18 +35,14 @@ class Agreement:
         self.dists: list[tuple[bool, float, float]] = []  # (late, route m, straight m)
 
     def __call__(self, env: Any) -> None:
-        x, y, _ = env._pose
-        cell = env.config.world.cell_size
-        by_route = route.offset(env.maps.sensed_grid(), env.maps.open_grid(), cell, x, y,
-                                route.cells_for(env.robot.radius, cell))
-        straight = env.maps.nearest_open(x, y)
+        by_route, straight = env.compass_target(True), env.compass_target(False)
         if by_route is None or straight is None:
             return
         turn = math.atan2(by_route[1], by_route[0]) - math.atan2(straight[1], straight[0])
         late = env.steps >= LATE
         gap = abs(math.degrees(math.atan2(math.sin(turn), math.cos(turn))))
         self.apart.append((late, gap > APART_DEG))
-        self.dists.append((late, by_route[2], math.hypot(*straight)))
+        self.dists.append((late, by_route[2], straight[2]))
 
     def record(self, env: Any) -> dict[str, Any]:
         """The readings, for the episode's record (run_episode's ``measure``)."""
@@ -78,39 +72,24 @@ def episode(job: Job) -> dict[str, Any]:
                        watch=agreement)
 
 
-def _share(flags: list[bool]) -> float:
-    return statistics.fmean(flags) if flags else math.nan
-
-
-def _median(values: list[float]) -> float:
-    return statistics.median(values) if values else math.nan
-
-
 def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
     """Shares of steps pointing elsewhere and median distances, all steps and late ones."""
     apart = [a for e in eps for a in e["apart"]]
     dists = [d for e in eps for d in e["dists"]]
     return {"spec": spec, "episodes": len(eps), "steps_compared": len(apart),
-            "apart": _share([a for _, a in apart]),
-            "apart_early": _share([a for late, a in apart if not late]),
-            "apart_late": _share([a for late, a in apart if late]),
-            "route_m": _median([r for _, r, _ in dists]),
-            "straight_m": _median([s for _, _, s in dists]),
-            "route_m_late": _median([r for late, r, _ in dists if late]),
-            "straight_m_late": _median([s for late, _, s in dists if late])}
+            "apart": mean([a for _, a in apart]),
+            "apart_early": mean([a for late, a in apart if not late]),
+            "apart_late": mean([a for late, a in apart if late]),
+            "route_m": median([r for _, r, _ in dists]),
+            "straight_m": median([s for _, _, s in dists]),
+            "route_m_late": median([r for late, r, _ in dists if late]),
+            "straight_m_late": median([s for late, _, s in dists if late])}
 
 
 def main() -> None:
     ap = parser(__doc__, "mjcov-eval policy specs (greedy, ..., or td3:PATH trained with "
                 "--compass)", seeds="1000-1004", workers=1)
-    args = ap.parse_args()
-    try:
-        policies, seeds = settings(args)
-        kwargs = {p: env_kwargs_for(p) for p in policies}  # refused before any episode
-        jobs = [(p, args.grid_size, s, kwargs[p]) for p in policies for s in seeds]
-        eps = list(map_local(episode, jobs, args.workers, ordered=True))
-    except (ValueError, OSError) as e:  # a bad spec or checkpoint too (PolicyError)
-        ap.exit(2, f"compass_agreement.py: {e}\n")
+    policies, eps = run(ap, episode, per_policy=lambda spec: (env_kwargs_for(spec),))
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
     for r in rows:
         print(json.dumps(r))
