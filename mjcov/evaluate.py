@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
+
 from mjcov.atomic import atomic_write_text
 from mjcov.config import check_range
 from mjcov.machine import describe_machine
@@ -27,10 +29,16 @@ LOCK_FILE = ".mjcov-eval.lock"
 """Lock file in the output directory, held while an evaluation writes there."""
 EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage", "path_length_m",
                   "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
-                  "t99_steps", "lower_bound_m", "length_ratio", "terminated", "machine")
+                  "t99_steps", "lower_bound_m", "length_ratio", "stopped_steps", "terminated",
+                  "machine")
 """Keys of every episode record."""
 CURVE_POINTS = 60
 """Points kept of each episode's coverage-against-path-length curve."""
+STOP_WINDOW = 50
+"""Env steps (5 s at the default 0.1 s step) over which a robot that moved less than
+STOP_RADIUS counts as stopped."""
+STOP_RADIUS = 0.05
+"""Metres: how far a stopped robot's centre may have moved in STOP_WINDOW steps."""
 
 
 @dataclass(frozen=True)
@@ -100,6 +108,19 @@ def first_step(curve: list[tuple[int, float]], level: float) -> int | None:
     return next((s for s, c in curve if c >= level), None)
 
 
+def stopped_steps(path: list[tuple[float, float]], window: int = STOP_WINDOW,
+                  radius: float = STOP_RADIUS) -> int:
+    """Steps at which the robot's centre was within ``radius`` of where it stood ``window``
+    steps before: standing, or turning or rocking on the spot. ``path`` holds the position
+    at the start and after each step. A policy that gives up before the floor is covered
+    shows here (docs/learning.md, fourteenth session)."""
+    if len(path) <= window:
+        return 0
+    xy = np.asarray(path, dtype=float)
+    moved = np.hypot(*(xy[window:] - xy[:-window]).T)
+    return int(np.count_nonzero(moved < radius))
+
+
 def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = None,
                 env_kwargs: dict[str, Any] | None = None, keep_path: bool = False,
                 measure: Callable[[Any], dict[str, Any]] | None = None,
@@ -114,26 +135,10 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
     kwargs = dict(getattr(policy, "env_kwargs", {}) or {}) | (env_kwargs or {})
     kwargs["grid_size"] = grid_size
     env = CoverageEnv(**kwargs)
-    obs, info = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
-        policy.reset(env)
-    limit = min(max_steps or info["max_episode_steps"], info["max_episode_steps"])
-    curve, thinking, terminated = [(0, info["coverage"], 0.0)], 0.0, False
-    path = [env.sim.pose()[:2]]
-    for _ in range(limit):
-        t = time.perf_counter()
-        action = policy.act(obs, info)
-        thinking += time.perf_counter() - t
-        obs, _, terminated, truncated, info = env.step(action)
-        curve.append((info["steps"], info["coverage"], info["path_length"]))
-        if watch is not None:
-            watch(env)
-        if keep_path:
-            path.append(env.sim.pose()[:2])
-        if terminated or truncated:
-            break
+    ep = _drive(env, policy, seed, max_steps, watch)
     env.close()
     lower = env.layout.reachable_area / (2.0 * env.robot.radius)
+    info, curve, path = ep.info, ep.curve, ep.path
     steps_cov = [(s, c) for s, c, _ in curve]
     keep = curve[:: max(1, len(curve) // CURVE_POINTS)] + [curve[-1]]
     extra = {"path": [[round(x, 3), round(y, 3)] for x, y in path]} if keep_path else {}
@@ -142,12 +147,48 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
     return extra | {"policy": label, "spec": spec, "seed": seed, "grid_size": grid_size,
             "known_map": bool(getattr(getattr(policy, "planner", None), "known_map", False)),
             "coverage": info["coverage"], "path_length_m": info["path_length"],
-            "planning_time_s": thinking, "steps": info["steps"], "overlap": info["overlap"],
+            "planning_time_s": ep.thinking, "steps": info["steps"], "overlap": info["overlap"],
             "collisions": info["collisions"], "t90_steps": first_step(steps_cov, 0.90),
             "t99_steps": first_step(steps_cov, 0.99), "lower_bound_m": lower,
             "length_ratio": info["path_length"] / lower if lower > 0 else math.nan,
-            "terminated": bool(terminated), "machine": describe_machine(),
+            "stopped_steps": stopped_steps(path),
+            "terminated": ep.terminated, "machine": describe_machine(),
             "curve": [[s, round(c, 5), round(p, 4)] for s, c, p in keep]}
+
+
+@dataclass
+class _Episode:
+    """What one driven episode leaves: its last info, (step, coverage, path length) after
+    each step, the robot's positions, the policy's thinking time, and how it ended."""
+
+    info: dict[str, Any]
+    curve: list[tuple[int, float, float]]
+    path: list[tuple[float, float]]
+    thinking: float = 0.0
+    terminated: bool = False
+
+
+def _drive(env, policy, seed: int, max_steps: int | None,
+           watch: Callable[[Any], None] | None) -> _Episode:
+    """Reset the env on ``seed`` and let the policy drive it to the end or ``max_steps``."""
+    obs, info = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset(env)
+    limit = min(max_steps or info["max_episode_steps"], info["max_episode_steps"])
+    ep = _Episode(info, [(0, info["coverage"], 0.0)], [env.sim.pose()[:2]])
+    for _ in range(limit):
+        t = time.perf_counter()
+        action = policy.act(obs, ep.info)
+        ep.thinking += time.perf_counter() - t
+        obs, _, terminated, truncated, ep.info = env.step(action)
+        ep.curve.append((ep.info["steps"], ep.info["coverage"], ep.info["path_length"]))
+        if watch is not None:
+            watch(env)
+        ep.path.append(env.sim.pose()[:2])
+        if terminated or truncated:
+            ep.terminated = bool(terminated)
+            break
+    return ep
 
 
 def _run(job: tuple[str, int, int, int | None, bool]) -> dict[str, Any]:

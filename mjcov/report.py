@@ -28,7 +28,8 @@ T975 = [12.71, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.
 COLUMNS = [("path_length_m", "Total length (m)", 1), ("planning_time_s", "Running time (s)", 3),
            ("coverage", "Coverage rate (%)", 1), ("overlap", "Overlap", 2),
            ("t90_steps", "T90 (steps)", 0), ("t99_steps", "T99 (steps)", 0),
-           ("collisions", "Collisions", 2), ("length_ratio", "Length / bound", 2)]
+           ("collisions", "Collisions", 2), ("length_ratio", "Length / bound", 2),
+           ("stopped_steps", "Stopped (steps)", 0)]
 """(record key, column title, decimals) of the results table."""
 PATHS_PER_ROW = 5
 """Panels per row of the shared-map path figure."""
@@ -72,14 +73,19 @@ def group(records: list[dict[str, Any]]) -> dict[tuple[int, str], list[dict[str,
 
 
 def _cell(rows: list[dict[str, Any]], key: str, decimals: int) -> str:
-    vals = [r[key] for r in rows if r[key] is not None]
+    recorded = [r for r in rows if key in r]  # records from before a field lack it
+    if not recorded:
+        return "not recorded"
+    vals = [r[key] for r in recorded if r[key] is not None]
     if not vals:
         return "not reached"
     scale = 100.0 if key == "coverage" else 1.0
     m, h = mean_ci([v * scale for v in vals])
-    missing = len(rows) - len(vals)
+    missing, unrecorded = len(recorded) - len(vals), len(rows) - len(recorded)
     text = f"{m:.{decimals}f} ± {h:.{decimals}f}"
-    return text + (f" ({missing} not reached)" if missing else "")
+    notes = [f"{n} {what}" for n, what in ((missing, "not reached"), (unrecorded, "not recorded"))
+             if n]
+    return text + (f" ({', '.join(notes)})" if notes else "")
 
 
 def machines(records: list[dict[str, Any]]) -> str:

@@ -3,10 +3,13 @@
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
 
-from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
+from mjcov import evaluate
+from mjcov.evaluate import (EPISODE_FIELDS, STOP_WINDOW, EvalConfig, parse_seeds, run_all,
+                            run_episode, stopped_steps)
 from mjcov.report import (mean_ci, mean_coverage_curve, results_markdown, runs_markdown,
                           steps_markdown)
 
@@ -55,6 +58,29 @@ def test_episode_record_fields_and_values():
     assert 0.0 < rec["coverage"] < 0.2
 
 
+def test_stopped_steps_hand_computed():
+    """A step counts when the robot is within the radius of where it was a window before."""
+    drive = [(0.1 * i, 0.0) for i in range(6)]  # 10 cm a step: never stopped
+    assert stopped_steps(drive, window=2, radius=0.05) == 0
+    stand = drive + [(0.5, 0.0)] * 4  # then 4 steps on the spot
+    assert stopped_steps(stand, window=2, radius=0.05) == 3  # steps 7, 8, 9 (not 6: 10 cm)
+    rock = [(0.0, 0.0), (0.03, 0.0)] * 4  # 3 cm to and fro: on the spot too
+    assert stopped_steps(rock, window=3, radius=0.05) == 5
+    assert stopped_steps(rock, window=3, radius=0.02) == 0
+    assert stopped_steps(drive[:2], window=2) == 0  # shorter than the window
+
+
+def test_a_robot_that_stands_still_is_stopped_every_step_past_the_window(monkeypatch):
+    """The record's count comes from the episode's path: a policy of zero torques never
+    leaves its start (the robot settles by less than the radius)."""
+    still = SimpleNamespace(act=lambda obs, info: (0.0, 0.0))
+    monkeypatch.setattr(evaluate, "make_policy", lambda spec, seed: ("still", still))
+    rec = run_episode("still", 16, 3, max_steps=STOP_WINDOW + 20)
+    assert rec["stopped_steps"] == 21  # steps 50 to 70
+    monkeypatch.undo()
+    assert run_episode("random", 16, 3, max_steps=STOP_WINDOW + 20)["stopped_steps"] < 21
+
+
 def test_known_map_planner_is_labelled():
     rec = run_episode("oracle", 40, 1000, max_steps=20)
     assert rec["known_map"] and rec["planning_time_s"] > 0
@@ -66,6 +92,15 @@ def test_results_table_layout():
     assert "| random | sensed |" in md and "Total length (m)" in md and "2 maps" in md
     assert "Lower bound" in md
     assert f"Measured on: {recs[0]['machine']}." in md and "CPUs" in recs[0]["machine"]
+    assert "Stopped (steps) |" in md
+
+
+def test_records_from_before_a_field_say_not_recorded():
+    recs = [run_episode("random", 40, s, max_steps=10) for s in (1, 2)]
+    old = [{k: v for k, v in r.items() if k != "stopped_steps"} for r in recs]
+    assert results_markdown(old, 0.1).splitlines()[-1].endswith("| not recorded |")
+    mixed = results_markdown([recs[0], old[1]], 0.1).splitlines()[-1]
+    assert mixed.endswith(f"| {recs[0]['stopped_steps']} ± 0 (1 not recorded) |")
 
 
 def test_cli_writes_results_and_plots(tmp_path):
