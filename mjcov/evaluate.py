@@ -124,18 +124,21 @@ def stopped_steps(path: list[tuple[float, float]], window: int = STOP_WINDOW,
 def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = None,
                 env_kwargs: dict[str, Any] | None = None, keep_path: bool = False,
                 measure: Callable[[Any], dict[str, Any]] | None = None,
-                watch: Callable[[Any], None] | None = None) -> dict[str, Any]:
+                watch: Callable[[Any], None] | None = None,
+                perturb: Callable[[Any], Any] | None = None) -> dict[str, Any]:
     """One episode of one policy on one world: the record, a coverage curve and, with
     ``keep_path``, the robot's positions (for the path figure). ``measure(env)``, called
     on the env at the end, adds fields to the record (scripts/border_at_end.py);
-    ``watch(env)`` is called after every step (scripts/compass_agreement.py)."""
+    ``watch(env)`` is called after every step (scripts/compass_agreement.py);
+    ``perturb(action)`` replaces each action before the env gets it
+    (scripts/noisy_actions.py)."""
     from mjcov.env import CoverageEnv
 
     label, policy = make_policy(spec, seed)
     kwargs = dict(getattr(policy, "env_kwargs", {}) or {}) | (env_kwargs or {})
     kwargs["grid_size"] = grid_size
     env = CoverageEnv(**kwargs)
-    ep = _drive(env, policy, seed, max_steps, watch)
+    ep = _drive(env, policy, seed, max_steps, watch, perturb)
     env.close()
     lower = env.layout.reachable_area / (2.0 * env.robot.radius)
     info, curve, path = ep.info, ep.curve, ep.path
@@ -168,8 +171,8 @@ class _Episode:
     terminated: bool = False
 
 
-def _drive(env, policy, seed: int, max_steps: int | None,
-           watch: Callable[[Any], None] | None) -> _Episode:
+def _drive(env, policy, seed: int, max_steps: int | None, watch: Callable[[Any], None] | None,
+           perturb: Callable[[Any], Any] | None) -> _Episode:
     """Reset the env on ``seed`` and let the policy drive it to the end or ``max_steps``."""
     obs, info = env.reset(seed=seed)
     if hasattr(policy, "reset"):
@@ -180,6 +183,8 @@ def _drive(env, policy, seed: int, max_steps: int | None,
         t = time.perf_counter()
         action = policy.act(obs, ep.info)
         ep.thinking += time.perf_counter() - t
+        if perturb is not None:
+            action = perturb(action)
         obs, _, terminated, truncated, ep.info = env.step(action)
         ep.curve.append((ep.info["steps"], ep.info["coverage"], ep.info["path_length"]))
         if watch is not None:

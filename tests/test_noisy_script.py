@@ -1,0 +1,49 @@
+"""scripts/noisy_actions.py: mjcov-eval's episodes with seeded noise on the actions."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjcov.evaluate import run_episode
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "noisy_actions.py"
+sys.path.insert(0, str(SCRIPT.parent))
+import noisy_actions  # noqa: E402
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+
+
+def test_noise_is_seeded_and_clipped_to_the_action_box() -> None:
+    a, b = noisy_actions.Noise(0.3, 7), noisy_actions.Noise(0.3, 7)
+    first = [a(np.array([0.5, -0.5])) for _ in range(50)]
+    assert all(np.array_equal(x, b(np.array([0.5, -0.5]))) for x in first)
+    assert np.std([x[0] for x in first]) == pytest.approx(0.3, rel=0.4)
+    assert np.all(noisy_actions.Noise(2.0, 1)(np.ones((200, 2))) <= 1.0)
+
+
+def test_sigma_zero_is_mjcov_evals_episode_and_noise_changes_it() -> None:
+    r = _run("greedy", "--seeds", "3", "--grid-size", "16", "--sigmas", "0", "0.3",
+             "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    rows = [json.loads(line) for line in r.stdout.splitlines()[:2]]
+    plain = run_episode("greedy", 16, 3)
+    assert rows[0]["sigma"] == 0.0 and rows[0]["coverage"] == plain["coverage"]
+    assert rows[0]["stopped_steps"] == plain["stopped_steps"]
+    assert rows[1]["sigma"] == 0.3 and rows[1]["path_length_m"] != plain["path_length_m"]
+
+
+@pytest.mark.parametrize("args, named", [
+    (("greedy", "--sigmas", "3"), "sigma=3.0"),
+    (("greedy", "--sigmas", "-0.1"), "sigma=-0.1"),
+    (("greedy", "--seeds", "5-1"), "5-1"),
+    (("nosuch", "--seeds", "1"), "nosuch"),
+])
+def test_bad_input_is_one_line(args, named) -> None:
+    r = _run(*args)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr, r.stderr
