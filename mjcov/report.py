@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import statistics
+import textwrap
 from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any, Literal
@@ -33,6 +34,8 @@ COLUMNS = [("path_length_m", "Total length (m)", 1), ("planning_time_s", "Runnin
 """(record key, column title, decimals) of the results table."""
 PATHS_PER_ROW = 5
 """Panels per row of the shared-map path figure."""
+TITLE_WIDTH = 40
+"""Characters per line of a path panel's title, so that two titles do not overlap."""
 
 
 def mean_ci(values: list[float]) -> tuple[float, float]:
@@ -269,9 +272,10 @@ def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
         ax.plot(xy[:, 0], xy[:, 1], lw=0.8, color="tab:blue")
         ax.plot(*xy[0], "o", color="black", ms=8)
         ax.plot(*xy[-1], "o", color="red", ms=8)
-        ax.set(title=f"{row_name(r, records)}: {100 * r['coverage']:.0f}%, "
-                     f"{r['path_length_m']:.0f} m",
-               xlim=(0, side), ylim=(0, side), xticks=[], yticks=[])
+        name = "\n".join(textwrap.wrap(row_name(r, records), TITLE_WIDTH))  # long specs
+        ax.set_title(f"{name}\n{100 * r['coverage']:.0f}%, {r['path_length_m']:.0f} m",
+                     fontsize=9)
+        ax.set(xlim=(0, side), ylim=(0, side), xticks=[], yticks=[])
     fig.suptitle(f"grid {grid}, seed {seed}: start black, end red")
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.08 / rows))
     fig.savefig(path, dpi=110)
