@@ -28,7 +28,7 @@ from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_byt
 from mjcov.runconfig import TrainConfig, TrainResult
 from mjcov.runlog import BEST, LATEST
 from mjcov.trainutil import (PLACE, ActionScaler, Evaluator, StopOnSignal, ThreadTuner,
-                             describe, describe_changes, extend_history, make_env, obs_layout,
+                             describe, describe_changes, extend_history, layout_of, make_env,
                              progress_bar, rank, resolve_device, resolve_threads, rng_states,
                              segment, set_rng_states, setting_changes)
 
@@ -234,7 +234,7 @@ class Trainer:
             "mjcov_version": mjcov.__version__, "env_id": self.cfg.env_id,
             "env_kwargs": self.env_kwargs,
             "obs_dim": self.obs_dim, "act_dim": self.act_dim,
-            "obs_layout": obs_layout(self.env, self.obs_dim),
+            "obs_layout": layout_of(self.env, self.obs_dim),
             "td3_config": dataclasses.asdict(self.td3),
             "train_config": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
             "networks": {n: getattr(self.nets, n).state_dict() for n in checkpoint.NETWORKS},

@@ -143,8 +143,10 @@ class ActionScaler:
         return self.low + (action + 1.0) * 0.5 * (self.high - self.low)
 
 
-def obs_layout(env: gym.Env, obs_dim: int) -> dict[str, tuple[int, int, tuple[int, ...]]]:
-    """The env's observation layout (name -> (start, stop, shape)), as plain Python data."""
+def layout_of(env: gym.Env, obs_dim: int) -> dict[str, tuple[int, int, tuple[int, ...]]]:
+    """The env's observation layout (name -> (start, stop, shape)) as plain Python data, for
+    the checkpoint; one flat part for an env without one (a toy env). The layout itself is
+    mjcov.observation.obs_layout's."""
     layout = getattr(env.unwrapped, "obs_layout", None) or {"obs": (0, obs_dim, (obs_dim,))}
     return {str(k): (int(v[0]), int(v[1]), tuple(int(s) for s in v[2])) for k, v in layout.items()}
 
