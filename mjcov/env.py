@@ -76,7 +76,9 @@ class CoverageEnv(gym.Env):
     -border_weight * (B_t - B_{t-1})``, B the length in metres of the border between
     covered and uncovered reachable cells (the total variation of the coverage: leaving an
     island costs, closing one pays; tracked only when its weight is not 0; like the
-    coverage term, and unlike the distance and frontier terms, kept on an unstable step).
+    coverage term, and unlike the distance and frontier terms, kept on an unstable step);
+    ``reward_stop = -stop_penalty`` on a step in which the robot's centre moved less than
+    ``stop_distance`` (standing, or turning on the spot; not on an unstable step).
 
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed
@@ -107,8 +109,8 @@ class CoverageEnv(gym.Env):
 
     ## Version History
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
-      ``open_map`` channel, the ``compass``, the ``border_weight`` term and the route
-      compass, ``compass_route``).
+      ``open_map`` channel, the ``compass``, the ``border_weight`` term, the route
+      compass, ``compass_route``, and the ``stop_penalty`` term).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -189,8 +191,10 @@ class CoverageEnv(gym.Env):
         gain = self.grid.coverage - before
         frontier, self._frontier = self._frontier, self._frontier_distance()
         border_growth = (self.grid.border_edges - edges_before) * self.config.world.cell_size
+        stopped = not unstable and dist < self.config.reward.stop_distance
         terms = reward_terms(self.config.reward, gain, dist, touching, onset, gain * self._area,
-                             0.0 if unstable else frontier - self._frontier, border_growth)
+                             0.0 if unstable else frontier - self._frontier, border_growth,
+                             stopped)
         terminated = (self.grid.coverage >= self.config.coverage_goal
                       or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
         self._stalled = 0 if gain > 0 else self._stalled + 1

@@ -17,7 +17,7 @@ def make(**kwargs):
 
 
 SHAPED = dict(area_weight=50.0, time_penalty=0.05, collision_onset_penalty=2.0,
-              frontier_weight=2.0, border_weight=4.0)
+              frontier_weight=2.0, border_weight=4.0, stop_penalty=0.1)
 
 
 @pytest.mark.parametrize("kwargs", [{}, SHAPED], ids=["paper", "shaped"])
@@ -97,3 +97,17 @@ def test_border_weight_changes_only_its_own_term():
         assert i2["reward_border"] == 0.0 and r2 == sum(i2[k] for k in TERMS)
         moved |= i1["reward_border"] != 0.0
     assert moved
+
+
+def test_stop_term_charges_standing_and_turning_on_the_spot_not_driving():
+    """Zero torques: the robot stands (every step past its settling is charged); equal and
+    opposite torques turn it on the spot (charged too); full torque drives (not charged)."""
+    env = make(stop_penalty=0.1).unwrapped
+    env.reset(seed=2)
+    stops = {}
+    for name, action in (("stand", (0.0, 0.0)), ("turn", (-0.6, 0.6)), ("drive", (1.0, 1.0))):
+        env.reset(seed=2)
+        terms = [env.step(np.array(action))[4]["reward_stop"] for _ in range(30)]
+        stops[name] = terms[10:]  # past the start-up
+    assert all(t == -0.1 for t in stops["stand"]) and all(t == -0.1 for t in stops["turn"])
+    assert all(t == 0.0 for t in stops["drive"])

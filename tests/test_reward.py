@@ -44,7 +44,7 @@ def test_shaping_is_off_by_default():
 
 
 @pytest.mark.parametrize("name", ["collision_onset_penalty", "area_weight", "time_penalty",
-                                  "border_weight"])
+                                  "border_weight", "stop_penalty", "stop_distance"])
 def test_bad_shaping_weight_is_rejected(name):
     with pytest.raises(ValueError, match=name):
         RewardConfig(**{name: float("nan")})
@@ -70,3 +70,12 @@ def test_border_term_is_minus_weight_times_metres_of_border_grown():
         pytest.approx(2.0))  # closing an island pays
     assert reward_terms(RewardConfig(), 0.0, 0.0, False, border_growth=1.0)[
         "reward_border"] == 0.0
+
+
+def test_stop_term_is_minus_the_penalty_on_a_stopped_step_only():
+    cfg = RewardConfig(stop_penalty=0.1)
+    assert reward_terms(cfg, 0.0, 0.0, False, stopped=True)["reward_stop"] == -0.1
+    assert reward_terms(cfg, 0.0, 0.05, False, stopped=False)["reward_stop"] == 0.0
+    assert reward_terms(RewardConfig(), 0.0, 0.0, False, stopped=True)["reward_stop"] == 0.0
+    with pytest.raises(ValueError, match="stop_distance"):
+        RewardConfig(stop_distance=2.0)
