@@ -5,14 +5,13 @@ import warnings
 
 import numpy as np
 import pytest
-import torch
 from gymnasium.utils.env_checker import check_env
 
-from mjcov import checkpoint, names
 from mjcov.env import CoverageEnv
 from mjcov.observation import COMPASS_FEATURES
 from mjcov.rollout import CheckpointPolicy, make_env, rollout
 from mjcov.vector import CoverageVectorEnv
+from policy_files import write_policy
 
 MAPS = {"map_size": 6, "map_scales": (1, 2, 4, 8, 16)}
 
@@ -93,20 +92,12 @@ def test_vector_env_gives_the_single_envs_compass():
 
 
 def test_a_compass_policy_brings_its_compass_to_evaluation(tmp_path):
-    """POLICY_ARGS carries ``compass``: a checkpoint trained with it gets it back; the
-    shipped checkpoint, saved before the setting existed, keeps its layout."""
-    shipped = CheckpointPolicy.load(names.SHIPPED_CHECKPOINT)
-    assert "compass" not in make_env(shipped).unwrapped.obs_layout
-    ck = checkpoint.load(names.SHIPPED_CHECKPOINT)
-    ck["env_kwargs"]["compass"] = True
-    env = CoverageEnv(**{k: v for k, v in ck["env_kwargs"].items()
-                         if k in ("compass", "map_size", "map_scales", "grid_size")})
-    ck["obs_layout"], ck["obs_dim"] = env.obs_layout, env.observation_space.shape[0]
-    actor = ck["networks"]["actor"]  # the first layer is (inputs, units): 4 more inputs
-    weight = actor["obs_layer.weight"]
-    actor["obs_layer.weight"] = torch.cat([weight, torch.zeros(4, weight.shape[1])])
-    path = checkpoint.save(tmp_path / "compass.pt", ck)
-    policy = CheckpointPolicy.load(path)
+    """POLICY_ARGS carries ``compass``: a checkpoint trained with it gets it back; one saved
+    before the setting existed (no ``compass`` among its env arguments) keeps its layout."""
+    old = CheckpointPolicy.load(write_policy(tmp_path / "old.pt", dict(MAPS)))
+    assert "compass" not in make_env(old).unwrapped.obs_layout
+    policy = CheckpointPolicy.load(write_policy(tmp_path / "compass.pt",
+                                                dict(compass=True, **MAPS)))
     assert policy.env_kwargs["compass"] is True
     env = make_env(policy)
     assert env.unwrapped.obs_layout["compass"][1] == env.observation_space.shape[0]

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from mjcov import names
 from mjcov.env import CoverageEnv
 from mjcov.evaluate import run_episode
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compass_agreement.py"
 sys.path.insert(0, str(SCRIPT.parent))
 import compass_agreement  # noqa: E402
+from policy_files import write_policy  # noqa: E402
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:
@@ -60,8 +60,14 @@ def test_agreement_counts_bearings_apart_by_hand() -> None:
     (("greedy", "--seeds", "5-1"), "5-1"),
     (("greedy", "--grid-size", "0"), "grid_size=0"),
     (("nosuch", "--seeds", "1"), "nosuch"),
-    ((f"td3:{names.SHIPPED_CHECKPOINT}", "--seeds", "1"), "trained without --compass"),
 ])
 def test_bad_input_is_one_line(args, named) -> None:
     r = _run(*args)
     assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr, r.stderr
+
+
+def test_a_policy_without_the_compass_is_one_line(tmp_path) -> None:
+    path = write_policy(tmp_path / "plain.pt", {"grid_size": 16})
+    r = _run(f"td3:{path}", "--seeds", "1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "trained without --compass" in r.stderr

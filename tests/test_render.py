@@ -2,7 +2,6 @@
 one-line errors on bad input. Rendering needs OpenGL (MUJOCO_GL=egl through Mesa): when
 no context can be made these tests fail, with the reason, rather than skip."""
 
-import dataclasses
 from typing import Any
 import os
 import subprocess
@@ -17,11 +16,10 @@ import torch
 
 import mjcov
 from mjcov import checkpoint
-from mjcov.agent import TD3Config
-from mjcov.networks import Actor
 from mjcov.config import EnvConfig
 from mjcov.render import RenderError, TopDownRenderer, require_gl, simplify_path
 from mjcov.rollout import RandomPolicy, load_checkpoint_policy, make_env, rollout
+from policy_files import write_policy
 
 W, H, STEPS = 160, 120, 40
 DRIVE = (0.9, 0.6)
@@ -47,22 +45,9 @@ def _cli(*args: str, cwd: Path, **env: str) -> subprocess.CompletedProcess:
 
 
 def _write_checkpoint(path: Path, grid_size: int = 20, **task: Any) -> Path:
-    """A real mjcov checkpoint (the trainer's format) whose actor always outputs DRIVE."""
+    """A real mjcov checkpoint whose actor always outputs DRIVE, with every env setting."""
     env_kwargs = EnvConfig.from_kwargs(grid_size=grid_size, **task).to_kwargs()
-    env = gym.make(mjcov.ENV_ID, **env_kwargs)
-    layout = {k: (a, b, list(s)) for k, (a, b, s) in env.unwrapped.obs_layout.items()}
-    obs_dim = env.observation_space.shape[0]
-    env.close()
-    td3 = TD3Config(hidden_sizes=(8,))
-    actor = Actor(obs_dim, 2, td3.hidden_sizes)
-    with torch.no_grad():
-        actor.head.weight.zero_()
-        actor.head.bias.copy_(torch.atanh(torch.tensor(DRIVE)))
-    return checkpoint.save(path, {
-        "mjcov_version": mjcov.__version__, "env_id": mjcov.ENV_ID, "env_kwargs": env_kwargs,
-        "obs_dim": obs_dim, "act_dim": 2, "obs_layout": layout,
-        "td3_config": dataclasses.asdict(td3), "networks": {"actor": actor.state_dict()},
-        "optimisers": {}, "counters": {}, "rng": {}})
+    return write_policy(path, env_kwargs, DRIVE)
 
 
 @pytest.fixture(scope="module", autouse=True)
