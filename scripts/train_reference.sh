@@ -1,5 +1,27 @@
 #!/usr/bin/env bash
-# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md):
+# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md,
+# fourteenth session): seed 2 of the route-compass recipe, 1.1M steps, stopped at 700k and
+# 900k, its checkpoint at 1.1M:
+#   OUT=runs/td3-route-s2 SEED=2 MAPS=6 STEPS=1100000 RESUME_AT="700000 900000" \
+#     PICK=1100000 EXPORT=1 scripts/train_reference.sh --compass --compass-route
+# That is the recipe. The shipped run trained its first 700k steps at commit cf271c2,
+# whose route compass review then changed (commit 69f888d: a slack of 1 cell around the
+# robot instead of 2, and the arena's edge blocked), so on this commit the command trains
+# a policy of the same kind, not the same one. The run itself, exactly:
+#   git worktree add ../mjcov-cf271c2 cf271c2   # and a venv there: pip install -e .
+#   (cd ../mjcov-cf271c2 && OUT=runs/td3-route-s2 SEED=2 MAPS=6 STEPS=700000 \
+#     scripts/train_reference.sh --compass --compass-route)
+#   mjcov-train --resume ../mjcov-cf271c2/runs/td3-route-s2/latest.pt \
+#     --out runs/td3-rcont-s2 --total-steps 900000 --no-progress   # here, on main
+#   mjcov-train --resume runs/td3-rcont-s2/latest.pt --out runs/td3-bctl-s2 \
+#     --total-steps 1100000 --no-progress
+#   python scripts/export_policy.py runs/td3-bctl-s2/checkpoints/step-1100000.pt \
+#     assets/checkpoints/td3_grid40.pt
+# Wall time on 2 shared vCPUs (AMD EPYC, float32): 61 + 22 + 45 min, with one to three
+# other runs beside it. Picked as the best of every checkpoint evaluated on the 20
+# validation maps (seeds 2000-2019) so far: 83.1% there.
+# The policy shipped from the seventh to the thirteenth session (td3-map6xl-s2, no
+# compass) is
 #   OUT=runs/td3-map6xl-s2 SEED=2 MAPS=6 STEPS=700000 RESUME_AT="200000 400000" \
 #     PICK=700000 EXPORT=1 scripts/train_reference.sh
 # RESUME_AT lists the steps where the run stops and resumes from its latest.pt, as the
@@ -15,17 +37,17 @@
 # factor 1) that also end after 100 steps without new floor (--stall-limit 100),
 # egocentric maps of five 8x8 crops (MAPS=8, the default here: --map-size 8 --map-scales
 # 1 2 4 8 16, 662 numbers of observation, not the env default's 2070; the shipped policy
-# uses MAPS=6, five 6x6 crops: 382), evaluated every 25k steps on the held-out seeds
+# uses MAPS=6, five 6x6 crops, and the compass: 386), evaluated every 25k steps on the held-out seeds
 # 10000-10004, every evaluation's checkpoint kept (--keep-checkpoints).
 #
-# The shipped file is checkpoints/step-700000.pt of the run `td3-map6xl-s2` (seventh
-# session): of the final checkpoints of this session's seven runs, the best on 20
+# The seventh session's file is checkpoints/step-700000.pt of the run `td3-map6xl-s2`:
+# of the final checkpoints of that session's seven runs, the best on 20
 # validation maps (seeds 2000-2019, disjoint from the 50 test maps). Wall time: about
 # 2 h 10 min on 2 shared vCPUs with two to six other jobs beside it (23 min to 200k, 28
 # more to 400k, 77 more to 700k). The policy shipped in the sixth session is
 # `OUT=runs/td3-map6long-s1 SEED=1 MAPS=6 STEPS=400000 RESUME_AT=200000 PICK=400000`.
-# These runs reproduce bit for bit only on a CPU like the one that made them (a Xeon
-# with AMX, where --obs-matmul auto runs the first layers in bfloat16; the same library
+# Runs reproduce bit for bit only on a CPU like the one that made them (the shipped run:
+# AMD EPYC, float32; the seventh session's: a Xeon with AMX, where --obs-matmul auto runs the first layers in bfloat16; the same library
 # versions). On another CPU this trains a policy of the same kind, not the same one
 # (ninth session, AMD EPYC, float32: seed 2 covers 55.9% of the test maps at 200k
 # against 49.4%, 66.7% at 700k against 79.9%, and 74.9% at 900k; 1M steps took 91 min,
@@ -45,7 +67,8 @@
 # --resume from a 400k checkpoint; eighth: --open-map with MAPS=6, RESUME_AT=200000;
 # tenth: --gamma 0.995 with MAPS=6, STEPS=200000; eleventh: --compass with MAPS=6,
 # STEPS=700000; twelfth: --compass --border-weight 4.0 with MAPS=6, STEPS=700000;
-# thirteenth: --compass --compass-route with MAPS=6, STEPS=700000).
+# thirteenth: --compass --compass-route with MAPS=6, STEPS=700000; fourteenth: --change-task
+# --beta 0 and --change-task --stop-penalty 0.1 with --resume from the route runs at 900k).
 # Further arguments go to mjcov-train after these (a later flag wins), e.g.
 #   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
 set -euo pipefail
@@ -60,7 +83,7 @@ RESUME_AT=${RESUME_AT:-}  # steps where the run stops and resumes, as the shippe
 PICK=${PICK:-}  # the step whose checkpoint EXPORT=1 exports: no default, so a bare
 # EXPORT=1 cannot put another run's checkpoint over the shipped one
 if [ "$EXPORT" = 1 ] && [ -z "$PICK" ]; then
-  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=700000)" >&2
+  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=1100000)" >&2
   exit 2
 fi
 MAPS=${MAPS:-8}
