@@ -5,7 +5,9 @@ and the averages over them."""
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import re
 import statistics
 from collections.abc import Callable, Iterable
 from typing import Any
@@ -52,3 +54,18 @@ def median(values: Iterable[float]) -> float:
     """The median, NaN when there is nothing to take it of."""
     values = list(values)
     return statistics.median(values) if values else math.nan
+
+
+Column = tuple[str, str, Callable[[dict[str, Any]], float]]
+"""A table column: its title, its number format ("6.1f", "6d": 6 wide) and how a row
+gives it."""
+
+
+def print_rows(rows: list[dict[str, Any]], columns: list[Column]) -> None:
+    """One JSON line per row, then a table of them: the policy spec, then the columns."""
+    for r in rows:
+        print(json.dumps(r))
+    widths = [int(re.match(r"\d+", fmt).group()) for _, fmt, _ in columns]
+    print(f"{'policy':60s} " + " ".join(f"{t:>{w}s}" for (t, _, _), w in zip(columns, widths)))
+    for r in rows:
+        print(f"{r['spec']:60s} " + " ".join(format(get(r), fmt) for _, fmt, get in columns))

@@ -12,13 +12,12 @@ reachable area (m²) and border per uncovered m² (more compact uncovered pieces
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 from mjcov.coverage import count_border
 from mjcov.evaluate import run_episode
 
-from _episodes import mean, parser, run  # beside this script
+from _episodes import mean, parser, print_rows, run  # beside this script
 
 
 def left_uncovered(env) -> dict[str, float]:
@@ -48,12 +47,10 @@ def main() -> None:
                 seeds="1000-1019", workers=2)
     policies, eps = run(ap, episode)
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
-    for r in rows:
-        print(json.dumps(r))
-    print(f"{'policy':60s} {'cov %':>6s} {'border m':>9s} {'uncov m2':>9s} {'m per m2':>9s}")
-    for r in rows:
-        print(f"{r['spec']:60s} {100 * r['coverage']:6.1f} {r['border_m']:9.1f} "
-              f"{r['uncovered_m2']:9.2f} {r['border_per_uncovered_m2']:9.1f}")
+    print_rows(rows, [("cov %", "6.1f", lambda r: 100 * r["coverage"]),
+                      ("border m", "9.1f", lambda r: r["border_m"]),
+                      ("uncov m2", "9.2f", lambda r: r["uncovered_m2"]),
+                      ("m per m2", "9.1f", lambda r: r["border_per_uncovered_m2"])])
 
 
 if __name__ == "__main__":

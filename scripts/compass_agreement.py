@@ -13,13 +13,12 @@ compass's open cells tracked; a learned policy must have been trained with ``--c
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
 from mjcov.evaluate import make_policy, run_episode
 
-from _episodes import mean, median, parser, run  # beside this script
+from _episodes import mean, median, parser, print_rows, run  # beside this script
 
 LATE = 1000
 """Steps from which the late phase's figures are counted."""
@@ -91,14 +90,13 @@ def main() -> None:
                 "--compass)", seeds="1000-1004", workers=1)
     policies, eps = run(ap, episode, per_policy=lambda spec: (env_kwargs_for(spec),))
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
-    for r in rows:
-        print(json.dumps(r))
-    print(f"{'policy':60s} {'steps':>6s} {'apart %':>8s} {'late %':>7s} "
-          f"{'route m':>8s} {'straight m':>10s} {'late: route':>11s} {'straight':>9s}")
-    for r in rows:
-        print(f"{r['spec']:60s} {r['steps_compared']:6d} {100 * r['apart']:8.1f} "
-              f"{100 * r['apart_late']:7.1f} {r['route_m']:8.2f} {r['straight_m']:10.2f} "
-              f"{r['route_m_late']:11.2f} {r['straight_m_late']:9.2f}")
+    print_rows(rows, [("steps", "6d", lambda r: r["steps_compared"]),
+                      ("apart %", "8.1f", lambda r: 100 * r["apart"]),
+                      ("late %", "7.1f", lambda r: 100 * r["apart_late"]),
+                      ("route m", "8.2f", lambda r: r["route_m"]),
+                      ("straight m", "10.2f", lambda r: r["straight_m"]),
+                      ("late: route", "11.2f", lambda r: r["route_m_late"]),
+                      ("straight", "9.2f", lambda r: r["straight_m_late"])])
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ turning on the spot, ``mjcov.evaluate.stopped_steps``), contact onsets and path 
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -21,7 +20,7 @@ import numpy as np
 from mjcov.config import check_range
 from mjcov.evaluate import run_episode
 
-from _episodes import mean, parser, run  # beside this script
+from _episodes import mean, parser, print_rows, run  # beside this script
 
 
 class Noise:
@@ -68,13 +67,11 @@ def main() -> None:
     eps = [e for map_eps in per_map for e in map_eps]
     rows = [summary(p, s, [e for e in eps if e["spec"] == p and e["sigma"] == s])
             for p in policies for s in checked(sigmas)]
-    for r in rows:
-        print(json.dumps(r))
-    print(f"{'policy':60s} {'sigma':>5s} {'cov %':>6s} {'stopped':>8s} {'contacts':>8s} "
-          f"{'length m':>8s}")
-    for r in rows:
-        print(f"{r['spec']:60s} {r['sigma']:5.2f} {100 * r['coverage']:6.1f} "
-              f"{r['stopped_steps']:8.0f} {r['collisions']:8.1f} {r['path_length_m']:8.1f}")
+    print_rows(rows, [("sigma", "5.2f", lambda r: r["sigma"]),
+                      ("cov %", "6.1f", lambda r: 100 * r["coverage"]),
+                      ("stopped", "8.0f", lambda r: r["stopped_steps"]),
+                      ("contacts", "8.1f", lambda r: r["collisions"]),
+                      ("length m", "8.1f", lambda r: r["path_length_m"])])
 
 
 if __name__ == "__main__":
