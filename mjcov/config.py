@@ -92,8 +92,9 @@ class RewardConfig:
     it sums to weight x (first - last border length)). 0: off."""
     stop_penalty: float = 0.0
     """Shaping: penalty per env step in which the robot's centre moves less than
-    stop_distance (standing, or turning on the spot), so that stopping before the floor
-    is covered costs more than driving on. 0: off."""
+    stop_distance (standing, turning on the spot, or pinned against a box; not on a step
+    whose physics diverged), so that stopping before the floor is covered costs more than
+    driving on. 0: off."""
     stop_distance: float = 0.01
     """Metres per env step below which stop_penalty applies (0.01: 0.1 m/s at 0.1 s steps)."""
 
@@ -102,7 +103,7 @@ class RewardConfig:
                      "area_weight", "time_penalty", "frontier_weight", "border_weight",
                      "stop_penalty"):
             check_range(name, getattr(self, name), 0.0, 1e6)
-        check_range("stop_distance", self.stop_distance, 0.0, 1.0)
+        check_range("stop_distance", self.stop_distance, 1e-6, 1.0)  # 0: never fires
 
 
 POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame_skip",

@@ -17,11 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
-
 from mjcov.atomic import atomic_write_text
 from mjcov.config import check_range
 from mjcov.machine import describe_machine
+from mjcov.metrics import first_step, stopped_steps
 
 RESULTS_JSON = "results.json"
 """File of the per-episode records in the output directory."""
@@ -34,11 +33,6 @@ EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage"
 """Keys of every episode record."""
 CURVE_POINTS = 60
 """Points kept of each episode's coverage-against-path-length curve."""
-STOP_WINDOW = 50
-"""Env steps (5 s at the default 0.1 s step) over which a robot that moved less than
-STOP_RADIUS counts as stopped."""
-STOP_RADIUS = 0.05
-"""Metres: how far a stopped robot's centre may have moved in STOP_WINDOW steps."""
 
 
 @dataclass(frozen=True)
@@ -101,24 +95,6 @@ def make_policy(spec: str, seed: int):
     if path is not None:
         return spec.partition(":")[0], load_policy(str(path), seed=seed)
     return spec, load_policy(spec, seed=seed)
-
-
-def first_step(curve: list[tuple[int, float]], level: float) -> int | None:
-    """The first step at which coverage reached ``level``, or None."""
-    return next((s for s, c in curve if c >= level), None)
-
-
-def stopped_steps(path: list[tuple[float, float]], window: int = STOP_WINDOW,
-                  radius: float = STOP_RADIUS) -> int:
-    """Steps at which the robot's centre was within ``radius`` of where it stood ``window``
-    steps before: standing, or turning or rocking on the spot. ``path`` holds the position
-    at the start and after each step. A policy that gives up before the floor is covered
-    shows here (docs/learning.md, fourteenth session)."""
-    if len(path) <= window:
-        return 0
-    xy = np.asarray(path, dtype=float)
-    moved = np.hypot(*(xy[window:] - xy[:-window]).T)
-    return int(np.count_nonzero(moved < radius))
 
 
 def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = None,

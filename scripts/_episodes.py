@@ -1,6 +1,6 @@
-"""What the per-episode scripts (border_at_end.py, compass_agreement.py) share: their
-command line of policies, map seeds, grid size and workers, the episodes it asks for,
-and the averages over them."""
+"""What the per-episode scripts (border_at_end.py, compass_agreement.py, noisy_actions.py)
+share: their command line of policies, map seeds, grid size and workers, the episodes it
+asks for, the averages over them, and how they print them."""
 
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ Each episode is mjcov-eval's (``mjcov.evaluate.run_episode``) on the same seed a
 with N(0, sigma) added to each wheel action and the sum clipped to [-1, 1]; the noise is
 seeded by the map seed, so a run repeats. Sigma 0 is mjcov-eval's own episode. Prints one
 JSON line per policy and sigma, then a table: mean coverage, stopped steps (standing or
-turning on the spot, ``mjcov.evaluate.stopped_steps``), contact onsets and path length.
+turning on the spot, ``mjcov.metrics.stopped_steps``), contact onsets and path length.
 """
 
 from __future__ import annotations

@@ -103,7 +103,6 @@ def test_stop_term_charges_standing_and_turning_on_the_spot_not_driving():
     """Zero torques: the robot stands (every step past its settling is charged); equal and
     opposite torques turn it on the spot (charged too); full torque drives (not charged)."""
     env = make(stop_penalty=0.1).unwrapped
-    env.reset(seed=2)
     stops = {}
     for name, action in (("stand", (0.0, 0.0)), ("turn", (-0.6, 0.6)), ("drive", (1.0, 1.0))):
         env.reset(seed=2)

@@ -8,8 +8,8 @@ from types import SimpleNamespace
 import pytest
 
 from mjcov import evaluate
-from mjcov.evaluate import (EPISODE_FIELDS, STOP_WINDOW, EvalConfig, parse_seeds, run_all,
-                            run_episode, stopped_steps)
+from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
+from mjcov.metrics import STOP_WINDOW, stopped_steps
 from mjcov.report import (mean_ci, mean_coverage_curve, results_markdown, runs_markdown,
                           steps_markdown)
 

@@ -25,6 +25,7 @@ def test_noise_is_seeded_and_clipped_to_the_action_box() -> None:
     assert all(np.array_equal(x, b(np.array([0.5, -0.5]))) for x in first)
     assert np.std([x[0] for x in first]) == pytest.approx(0.3, rel=0.4)
     assert np.all(noisy_actions.Noise(2.0, 1)(np.ones((200, 2))) <= 1.0)
+    assert np.all(noisy_actions.Noise(2.0, 1)(-np.ones((200, 2))) >= -1.0)
 
 
 def test_sigma_zero_is_mjcov_evals_episode_and_noise_changes_it() -> None:

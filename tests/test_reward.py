@@ -77,5 +77,6 @@ def test_stop_term_is_minus_the_penalty_on_a_stopped_step_only():
     assert reward_terms(cfg, 0.0, 0.0, False, stopped=True)["reward_stop"] == -0.1
     assert reward_terms(cfg, 0.0, 0.05, False, stopped=False)["reward_stop"] == 0.0
     assert reward_terms(RewardConfig(), 0.0, 0.0, False, stopped=True)["reward_stop"] == 0.0
-    with pytest.raises(ValueError, match="stop_distance"):
-        RewardConfig(stop_distance=2.0)
+    for bad in (2.0, 0.0):
+        with pytest.raises(ValueError, match="stop_distance"):
+            RewardConfig(stop_distance=bad)
