@@ -17,7 +17,7 @@
 #     --total-steps 1100000 --no-progress
 #   python scripts/export_policy.py runs/td3-bctl-s2/checkpoints/step-1100000.pt \
 #     assets/checkpoints/td3_grid40.pt
-# Wall time on 2 shared vCPUs (AMD EPYC, float32): 61 + 22 + 45 min, with one to three
+# Wall time on 2 shared vCPUs (AMD EPYC, float32): 61 + 22 + 42 min, with one to three
 # other runs beside it. Picked as the best of every checkpoint evaluated on the 20
 # validation maps (seeds 2000-2019) so far: 83.1% there.
 # The policy shipped from the seventh to the thirteenth session (td3-map6xl-s2, no
