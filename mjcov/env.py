@@ -230,6 +230,12 @@ class CoverageEnv(gym.Env):
         """The MjData of the current world."""
         return self.sim.data if self.sim else None
 
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """The robot's ``x, y, yaw`` as of the last reset or step: what sensing and the
+        reward saw."""
+        return self._pose
+
     def _sense(self) -> None:
         """Footprint and ring rays; update the grid, the maps and the observation."""
         cfg, x, y, yaw = self.config, *self._pose

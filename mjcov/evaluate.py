@@ -154,7 +154,7 @@ def _drive(env, policy, seed: int, max_steps: int | None, watch: Callable[[Any],
     if hasattr(policy, "reset"):
         policy.reset(env)
     limit = min(max_steps or info["max_episode_steps"], info["max_episode_steps"])
-    ep = _Episode(info, [(0, info["coverage"], 0.0)], [env.sim.pose()[:2]])
+    ep = _Episode(info, [(0, info["coverage"], 0.0)], [env.pose[:2]])
     for _ in range(limit):
         t = time.perf_counter()
         action = policy.act(obs, ep.info)
@@ -165,7 +165,7 @@ def _drive(env, policy, seed: int, max_steps: int | None, watch: Callable[[Any],
         ep.curve.append((ep.info["steps"], ep.info["coverage"], ep.info["path_length"]))
         if watch is not None:
             watch(env)
-        ep.path.append(env.sim.pose()[:2])
+        ep.path.append(env.pose[:2])  # the env's own, not the physics' again
         if terminated or truncated:
             ep.terminated = bool(terminated)
             break

@@ -272,7 +272,8 @@ def plot_paths(records: list[dict[str, Any]], path: Path) -> None:
         ax.plot(xy[:, 0], xy[:, 1], lw=0.8, color="tab:blue")
         ax.plot(*xy[0], "o", color="black", ms=8)
         ax.plot(*xy[-1], "o", color="red", ms=8)
-        name = "\n".join(textwrap.wrap(row_name(r, records), TITLE_WIDTH, break_on_hyphens=False))  # long specs
+        title = textwrap.wrap(row_name(r, records), TITLE_WIDTH, break_on_hyphens=False)
+        name = "\n".join(title)  # long specs wrap instead of running into the next panel
         ax.set_title(f"{name}\n{100 * r['coverage']:.0f}%, {r['path_length_m']:.0f} m",
                      fontsize=9)
         ax.set(xlim=(0, side), ylim=(0, side), xticks=[], yticks=[])

@@ -63,10 +63,11 @@ def main() -> None:
     ap.add_argument("--sigmas", type=float, nargs="+", default=[0.0, 0.1, 0.3],
                     help="standard deviations of the noise on each action (0-2; 0: none)")
     sigmas = ap.parse_known_args()[0].sigmas
-    policies, per_map = run(ap, episodes, lambda spec: (checked(sigmas),))
+    _, per_map = run(ap, episodes, lambda spec: (checked(sigmas),))
     eps = [e for map_eps in per_map for e in map_eps]
-    rows = [summary(p, s, [e for e in eps if e["spec"] == p and e["sigma"] == s])
-            for p in policies for s in checked(sigmas)]
+    runs = dict.fromkeys((e["spec"], e["sigma"]) for e in eps)  # in the order they ran
+    rows = [summary(p, s, [e for e in eps if (e["spec"], e["sigma"]) == (p, s)])
+            for p, s in runs]
     print_rows(rows, [("sigma", "5.2f", lambda r: r["sigma"]),
                       ("cov %", "6.1f", lambda r: 100 * r["coverage"]),
                       ("stopped", "8.0f", lambda r: r["stopped_steps"]),

@@ -1,19 +1,15 @@
 """scripts/border_at_end.py replays mjcov-eval's episodes and measures the border left."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
+from functools import partial
 
 import pytest
 
 from mjcov.evaluate import run_episode
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "border_at_end.py"
+from episode_scripts import run_script
 
-
-def _run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+_run = partial(run_script, "border_at_end.py")
 
 
 def test_same_episode_as_mjcov_eval_and_a_border_left() -> None:

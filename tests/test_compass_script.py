@@ -1,23 +1,18 @@
 """scripts/compass_agreement.py: the route and straight compasses side by side, per step."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
+from functools import partial
 
 import pytest
 
 from mjcov.env import CoverageEnv
 from mjcov.evaluate import run_episode
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "compass_agreement.py"
-sys.path.insert(0, str(SCRIPT.parent))
-import compass_agreement  # noqa: E402
-from policy_files import write_policy  # noqa: E402
+from episode_scripts import run_script  # first: it puts scripts/ on the path
+import compass_agreement
+from policy_files import write_policy
 
-
-def _run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+_run = partial(run_script, "compass_agreement.py")
 
 
 def test_watch_sees_every_step_of_mjcov_evals_episode() -> None:

@@ -255,3 +255,12 @@ def test_open_map_channel_is_the_seen_floor_not_covered_yet_max_pooled():
     a, b, shape = env.obs_layout["maps"]
     crops = env._obs[a:b].reshape(shape)
     assert crops[-1, 2].max() == 1.0  # the coarsest crop sees the whole arena
+
+
+def test_pose_is_the_physics_pose_after_reset_and_each_step():
+    env = make(grid_size=16).unwrapped
+    env.reset(seed=4)
+    assert env.pose == env.sim.pose()
+    for _ in range(5):
+        env.step(np.array([0.8, 0.3]))
+        assert env.pose == env.sim.pose()

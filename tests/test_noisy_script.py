@@ -1,22 +1,17 @@
 """scripts/noisy_actions.py: mjcov-eval's episodes with seeded noise on the actions."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
+from functools import partial
 
 import numpy as np
 import pytest
 
 from mjcov.evaluate import run_episode
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "noisy_actions.py"
-sys.path.insert(0, str(SCRIPT.parent))
-import noisy_actions  # noqa: E402
+from episode_scripts import run_script  # first: it puts scripts/ on the path
+import noisy_actions
 
-
-def _run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+_run = partial(run_script, "noisy_actions.py")
 
 
 def test_noise_is_seeded_and_clipped_to_the_action_box() -> None:
