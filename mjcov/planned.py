@@ -59,7 +59,7 @@ class PlannerPolicy:
 
     def _view(self, ranges: Any) -> MapView:
         env = self.env
-        x, y, yaw = env.sim.pose()
+        x, y, yaw = env.pose
         self.free.update(x, y, yaw, np.asarray(ranges))
         truth = env.layout.occupancy if self.planner.known_map else None
         return MapView(covered=env.grid.covered_grid(), sensed_obstacles=env.maps.sensed_grid(),

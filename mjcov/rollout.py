@@ -218,7 +218,7 @@ class _Recorder:
         grid = self.env.grid
         if grid.unique == self.unique:
             return []
-        x, y, _ = self.env.sim.pose()
+        x, y, _ = self.env.pose
         covered, seen = grid.covered, self.seen
         new = [k for k in footprint_cells(x, y, self.radius, self.cell, self.n)
                if covered[k] and not seen[k]]

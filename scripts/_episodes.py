@@ -61,10 +61,16 @@ Column = tuple[str, str, Callable[[dict[str, Any]], float]]
 gives it."""
 
 
+def json_line(row: dict[str, Any]) -> str:
+    """The row as strict JSON: a NaN (nothing to average) is written as null."""
+    return json.dumps({k: None if isinstance(v, float) and math.isnan(v) else v
+                       for k, v in row.items()}, allow_nan=False)
+
+
 def print_rows(rows: list[dict[str, Any]], columns: list[Column]) -> None:
     """One JSON line per row, then a table of them: the policy spec, then the columns."""
     for r in rows:
-        print(json.dumps(r))
+        print(json_line(r))
     widths = [int(re.match(r"\d+", fmt).group()) for _, fmt, _ in columns]
     print(f"{'policy':60s} " + " ".join(f"{t:>{w}s}" for (t, _, _), w in zip(columns, widths)))
     for r in rows:

@@ -10,6 +10,7 @@ from mjcov.evaluate import run_episode
 
 from episode_scripts import run_script  # first: it puts scripts/ on the path
 import noisy_actions
+from _episodes import json_line
 
 _run = partial(run_script, "noisy_actions.py")
 
@@ -21,6 +22,13 @@ def test_noise_is_seeded_and_clipped_to_the_action_box() -> None:
     assert np.std([x[0] for x in first]) == pytest.approx(0.3, rel=0.4)
     assert np.all(noisy_actions.Noise(2.0, 1)(np.ones((200, 2))) <= 1.0)
     assert np.all(noisy_actions.Noise(2.0, 1)(-np.ones((200, 2))) >= -1.0)
+
+
+def test_json_lines_write_nothing_to_average_as_null() -> None:
+    """A NaN (a mean over no steps) is not JSON; the scripts write it as null."""
+    line = json_line({"spec": "greedy", "apart_late": float("nan"), "episodes": 2})
+    assert json.loads(line) == {"spec": "greedy", "apart_late": None, "episodes": 2}
+    assert "NaN" not in line
 
 
 def test_sigma_zero_is_mjcov_evals_episode_and_noise_changes_it() -> None:
