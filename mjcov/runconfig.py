@@ -18,6 +18,12 @@ INVOCATION_ONLY = ("resume", "change_task")
 """TrainConfig fields that describe one invocation: a resume takes every other option it
 is not given from the checkpoint's saved config, never these."""
 
+LEARNING_OPTIONS = ("seed", "learning_starts", "utd_ratio", "buffer_size", "eval_every",
+                    "eval_episodes", "eval_max_steps")
+"""TrainConfig fields that shape what a run learns or which evaluation picks best.pt: a
+resume that changes one records it in the run's history. The others name files, count
+steps or describe one invocation."""
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -55,7 +61,7 @@ class TrainConfig:
     In mjcov-train, options not given take the checkpoint's values; TD3 options given (e.g.
     --gamma, not the network's shape) apply from here on (replayed n-step returns keep the
     old gamma). config.json's history lists each part of the run: its first step, machine,
-    device and changed env and TD3 settings (not the training options). Any checkpoint
+    device and changed settings (env, TD3 and runconfig.LEARNING_OPTIONS). Any checkpoint
     but a run folder's latest.pt (best.pt, a kept step-<N>.pt) needs --out."""
     change_task: bool = False
     """On resume, let the task's env arguments (obstacles, time limit, stall limit, reward

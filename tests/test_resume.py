@@ -117,13 +117,15 @@ def test_a_resumed_run_records_where_and_with_what_each_part_trained(
     assert parts() == [(0, here, {}), (100, "another CPU", changed)]
     history = json.loads((tmp_path / "config.json").read_text())["history"]
     assert [(h["from_step"], h["machine"], h["changed"]) for h in history] == parts()
-    train(cfg(300), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
-          log=lambda s: None)
-    assert parts() == [(0, here, {}), (100, "another CPU", changed), (200, "another CPU", {})]
+    train(cfg(300, utd_ratio=0.5), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
+          log=lines.append)
+    assert "the training options changed on resume: utd_ratio 1.0 -> 0.5" in lines
+    utd = {"utd_ratio": [1.0, 0.5]}
+    assert parts() == [(0, here, {}), (100, "another CPU", changed), (200, "another CPU", utd)]
     ck = checkpoint.load(tmp_path / LATEST)
     del ck["history"]  # a checkpoint from before the history was kept
     checkpoint.save(tmp_path / LATEST, ck)
-    train(cfg(400), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
+    train(cfg(400, utd_ratio=0.5), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
           log=lambda s: None)
     old = checkpoint.load(tmp_path / LATEST)["history"]
     assert old[0] == trainutil.unrecorded_segment() and len(old) == 2
@@ -134,7 +136,7 @@ def test_a_resumed_run_records_where_and_with_what_each_part_trained(
     del ck["td3_config"]["n_step"]
     checkpoint.save(tmp_path / LATEST, ck)
     lines.clear()
-    train(cfg(500), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
+    train(cfg(500, utd_ratio=0.5), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
           log=lines.append)
     assert checkpoint.load(tmp_path / LATEST)["history"][-1]["changed"] == {}
     assert not [line for line in lines if "settings changed" in line]
