@@ -20,14 +20,20 @@ def first_step(curve: list[tuple[int, float]], level: float) -> int | None:
     return next((s for s, c in curve if c >= level), None)
 
 
+def stopped_mask(path: list[tuple[float, float]], window: int = STOP_WINDOW,
+                 radius: float = STOP_RADIUS) -> np.ndarray:
+    """For each step from ``window`` on, whether the robot's centre was within ``radius``
+    of where it stood ``window`` steps before: standing, or turning or rocking on the spot.
+    ``path`` holds the position at the start and after each step; entry k is about the
+    position after step ``window + k``."""
+    if len(path) <= window:
+        return np.zeros(0, dtype=bool)
+    xy = np.asarray(path, dtype=float)
+    return np.hypot(*(xy[window:] - xy[:-window]).T) < radius
+
+
 def stopped_steps(path: list[tuple[float, float]], window: int = STOP_WINDOW,
                   radius: float = STOP_RADIUS) -> int:
-    """Steps at which the robot's centre was within ``radius`` of where it stood ``window``
-    steps before: standing, or turning or rocking on the spot. ``path`` holds the position
-    at the start and after each step. A policy that gives up before the floor is covered
-    shows here (docs/learning.md, fourteenth session)."""
-    if len(path) <= window:
-        return 0
-    xy = np.asarray(path, dtype=float)
-    moved = np.hypot(*(xy[window:] - xy[:-window]).T)
-    return int(np.count_nonzero(moved < radius))
+    """How many steps ``stopped_mask`` marks. A policy that gives up before the floor is
+    covered shows here (docs/learning.md, fourteenth session)."""
+    return int(np.count_nonzero(stopped_mask(path, window, radius)))

@@ -1,6 +1,6 @@
-"""What the per-episode scripts (border_at_end.py, compass_agreement.py, noisy_actions.py)
-share: their command line of policies, map seeds, grid size and workers, the episodes it
-asks for, the averages over them, and how they print them."""
+"""What the per-episode scripts (border_at_end.py, compass_agreement.py, noisy_actions.py,
+where_it_stops.py) share: their command line of policies, map seeds, grid size and
+workers, the episodes it asks for, the averages over them, and how they print them."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from mjcov.config import check_range
-from mjcov.evaluate import map_local, parse_seeds
+from mjcov.evaluate import make_policy, map_local, parse_seeds
 
 
 def parser(doc: str, policies_help: str, seeds: str, workers: int) -> argparse.ArgumentParser:
@@ -42,6 +42,18 @@ def run(ap: argparse.ArgumentParser, episode: Callable[[tuple], dict[str, Any]],
         return policies, list(map_local(episode, jobs, args.workers, ordered=True))
     except (ValueError, OSError) as e:  # PolicyError is a ValueError
         ap.exit(2, f"{ap.prog}: {e}\n")
+
+
+def compass_kwargs(spec: str) -> dict[str, Any]:
+    """The env arguments a policy's episode needs for the compass's open cells: a planner
+    runs with them tracked; a learned policy must have been trained with them (ValueError
+    otherwise)."""
+    _, policy = make_policy(spec, 0)
+    if not hasattr(policy, "env_kwargs"):
+        return {"compass": True}
+    if policy.env_kwargs.get("compass"):
+        return {}
+    raise ValueError(f"{spec}: trained without --compass (the compasses need its open cells)")
 
 
 def mean(values: Iterable[float]) -> float:

@@ -16,9 +16,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mjcov.evaluate import make_policy, run_episode
+from mjcov.evaluate import run_episode
 
-from _episodes import mean, median, parser, print_rows, run  # beside this script
+from _episodes import compass_kwargs, mean, median, parser, print_rows, run  # beside it
 
 LATE = 1000
 """Steps from which the late phase's figures are counted."""
@@ -46,17 +46,6 @@ class Agreement:
     def record(self, env: Any) -> dict[str, Any]:
         """The readings, for the episode's record (run_episode's ``measure``)."""
         return {"apart": self.apart, "dists": self.dists}
-
-
-def env_kwargs_for(spec: str) -> dict[str, Any]:
-    """What the env needs for both compasses: a planner runs with the open cells tracked;
-    a learned policy must have them already (ValueError otherwise)."""
-    _, policy = make_policy(spec, 0)
-    if not hasattr(policy, "env_kwargs"):
-        return {"compass": True}
-    if policy.env_kwargs.get("compass"):
-        return {}
-    raise ValueError(f"{spec}: trained without --compass (the compasses need its open cells)")
 
 
 Job = tuple[str, int, int, dict[str, Any]]
@@ -88,7 +77,7 @@ def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
 def main() -> None:
     ap = parser(__doc__, "mjcov-eval policy specs (greedy, ..., or td3:PATH trained with "
                 "--compass)", seeds="1000-1004", workers=1)
-    policies, eps = run(ap, episode, per_policy=lambda spec: (env_kwargs_for(spec),))
+    policies, eps = run(ap, episode, per_policy=lambda spec: (compass_kwargs(spec),))
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
     print_rows(rows, [("steps", "6d", lambda r: r["steps_compared"]),
                       ("apart %", "8.1f", lambda r: 100 * r["apart"]),

@@ -1,5 +1,5 @@
 """What the tests of the per-episode scripts (border_at_end.py, compass_agreement.py,
-noisy_actions.py) share: running one as a user would, and importing it."""
+noisy_actions.py, where_it_stops.py) share: running one as a user would, and importing it."""
 
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ import pytest
 
 from mjcov import evaluate
 from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
-from mjcov.metrics import STOP_WINDOW, stopped_steps
+from mjcov.metrics import STOP_WINDOW, stopped_mask, stopped_steps
 from mjcov.report import (mean_ci, mean_coverage_curve, results_markdown, runs_markdown,
                           steps_markdown)
 
@@ -64,10 +64,12 @@ def test_stopped_steps_hand_computed():
     assert stopped_steps(drive, window=2, radius=0.05) == 0
     stand = drive + [(0.5, 0.0)] * 4  # then 4 steps on the spot
     assert stopped_steps(stand, window=2, radius=0.05) == 3  # steps 7, 8, 9 (not 6: 10 cm)
+    assert stopped_mask(stand, window=2, radius=0.05).tolist() == [False] * 5 + [True] * 3
     rock = [(0.0, 0.0), (0.03, 0.0)] * 4  # 3 cm to and fro: on the spot too
     assert stopped_steps(rock, window=3, radius=0.05) == 5
     assert stopped_steps(rock, window=3, radius=0.02) == 0
     assert stopped_steps(drive[:2], window=2) == 0  # shorter than the window
+    assert stopped_mask(drive[:2], window=2).shape == (0,)
 
 
 def test_a_robot_that_stands_still_is_stopped_every_step_past_the_window(monkeypatch):

@@ -1,0 +1,62 @@
+"""scripts/where_it_stops.py: what floor was left where a policy stops."""
+
+import json
+import math
+from functools import partial
+from types import SimpleNamespace
+
+import pytest
+
+from mjcov import evaluate
+from mjcov.metrics import STOP_WINDOW
+
+from episode_scripts import run_script  # first: it puts scripts/ on the path
+import where_it_stops
+from policy_files import write_policy
+
+_run = partial(run_script, "where_it_stops.py")
+
+
+def test_a_robot_that_stands_still_is_read_at_every_stopped_step(monkeypatch) -> None:
+    """Zero torques: stopped from step 50 on, as mjcov-eval counts; the compass knows the
+    floor the ring saw, nothing is touched, and uncovered floor lies beyond the footprint."""
+    still = SimpleNamespace(act=lambda obs, info: (0.0, 0.0))
+    monkeypatch.setattr(evaluate, "make_policy", lambda spec, seed: ("still", still))
+    ep = where_it_stops.episode(("still", 16, 3, {"compass": True, "time_limit_factor": 0.4}))
+    assert len(ep["stops"]) == ep["stopped_steps"] == ep["steps"] - STOP_WINDOW + 1
+    assert len(ep["floor_m"]) == ep["steps"]
+    row = where_it_stops.summary("still", [ep])
+    assert row["known"] == 1.0 and row["touching"] == 0.0
+    assert 0.15 <= row["floor_m"] <= 0.3  # the first cells past the 0.15 m footprint
+
+
+def test_a_planners_stops_and_their_summary() -> None:
+    r = _run("random", "--seeds", "3", "--grid-size", "16", "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    row = json.loads(r.stdout.splitlines()[0])
+    assert row["episodes"] == 1 and row["stopped_steps"] > 0
+    assert 0.0 <= row["known"] <= 1.0 and 0.0 <= row["touching"] <= 1.0
+    assert row["floor_m"] > 0.0 and row["floor_m_all_steps"] > 0.0
+
+
+def test_no_stops_summarise_as_null() -> None:
+    ep = {"coverage": 0.5, "stops": [], "floor_m": [0.2, 0.3]}
+    row = where_it_stops.summary("x", [ep])
+    assert row["stopped_steps"] == 0 and math.isnan(row["known"])
+    assert row["floor_m_all_steps"] == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize("args, named", [
+    (("greedy", "--seeds", "5-1"), "5-1"),
+    (("greedy", "--workers", "0"), "workers=0"),
+])
+def test_bad_input_is_one_line(args, named) -> None:
+    r = _run(*args)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr, r.stderr
+
+
+def test_a_policy_without_the_compass_is_one_line(tmp_path) -> None:
+    path = write_policy(tmp_path / "plain.pt", {"grid_size": 16})
+    r = _run(f"td3:{path}", "--seeds", "1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "trained without --compass" in r.stderr
