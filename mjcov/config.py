@@ -97,11 +97,15 @@ class RewardConfig:
     driving on. 0: off."""
     stop_distance: float = 0.01
     """Metres per env step below which stop_penalty applies (0.01: 0.1 m/s at 0.1 s steps)."""
+    stall_penalty: float = 0.0
+    """Shaping: penalty paid once, on the step at which the stall limit ends the episode
+    (stall_limit steps in a row without new floor), so that a training episode that gives
+    up costs more than one that covers on. Needs a stall_limit to fire. 0: off."""
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "collision_penalty", "collision_onset_penalty",
                      "area_weight", "time_penalty", "frontier_weight", "border_weight",
-                     "stop_penalty"):
+                     "stop_penalty", "stall_penalty"):
             check_range(name, getattr(self, name), 0.0, 1e6)
         check_range("stop_distance", self.stop_distance, 1e-6, 1.0)  # 0: never fires
 

@@ -78,7 +78,9 @@ class CoverageEnv(gym.Env):
     island costs, closing one pays; tracked only when its weight is not 0; like the
     coverage term, and unlike the distance and frontier terms, kept on an unstable step);
     ``reward_stop = -stop_penalty`` on a step in which the robot's centre moved less than
-    ``stop_distance`` (standing, or turning on the spot; not on an unstable step).
+    ``stop_distance`` (standing, or turning on the spot; not on an unstable step);
+    ``reward_stall = -stall_penalty`` once, on the step at which the ``stall_limit`` ends
+    the episode.
 
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed
@@ -110,7 +112,7 @@ class CoverageEnv(gym.Env):
     ## Version History
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
       ``open_map`` channel, the ``compass``, the ``border_weight`` term, the route
-      compass, ``compass_route``, and the ``stop_penalty`` term).
+      compass, ``compass_route``, and the ``stop_penalty`` and ``stall_penalty`` terms).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -192,15 +194,15 @@ class CoverageEnv(gym.Env):
         frontier, self._frontier = self._frontier, self._frontier_distance()
         border_growth = (self.grid.border_edges - edges_before) * self.config.world.cell_size
         stopped = not unstable and dist < self.config.reward.stop_distance
-        terms = reward_terms(self.config.reward, gain, dist, touching, onset, gain * self._area,
-                             0.0 if unstable else frontier - self._frontier, border_growth,
-                             stopped)
-        terminated = (self.grid.coverage >= self.config.coverage_goal
-                      or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
         self._stalled = 0 if gain > 0 else self._stalled + 1
         limit = self.config.stall_limit
-        truncated = (unstable or self.steps >= self.max_episode_steps
-                     or (limit is not None and self._stalled >= limit))
+        stall_ended = limit is not None and self._stalled >= limit
+        terms = reward_terms(self.config.reward, gain, dist, touching, onset, gain * self._area,
+                             0.0 if unstable else frontier - self._frontier, border_growth,
+                             stopped, stall_ended)
+        terminated = (self.grid.coverage >= self.config.coverage_goal
+                      or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
+        truncated = unstable or self.steps >= self.max_episode_steps or stall_ended
         info = self._info(unstable)
         info.update(terms)
         return self._obs.copy(), sum(terms.values()), terminated, truncated, info

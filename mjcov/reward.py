@@ -15,14 +15,14 @@ from __future__ import annotations
 from mjcov.config import RewardConfig
 
 TERMS = ("reward_coverage", "reward_area", "reward_distance", "reward_collision", "reward_time",
-         "reward_frontier", "reward_border", "reward_stop")
+         "reward_frontier", "reward_border", "reward_stop", "reward_stall")
 """Keys of the reward terms in ``info``, in a fixed order."""
 
 
 def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_contact: bool,
                  new_contact: bool = False, new_area: float = 0.0,
                  frontier_gain: float = 0.0, border_growth: float = 0.0,
-                 stopped: bool = False) -> dict[str, float]:
+                 stopped: bool = False, stall_ended: bool = False) -> dict[str, float]:
     """The named reward terms of one env step.
 
     ``coverage_gain`` is C_t - C_{t-1} (a fraction), ``new_area`` the same gain in m²,
@@ -30,7 +30,8 @@ def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_co
     many metres closer the nearest uncovered reachable floor came (negative: farther),
     ``border_growth`` how many metres longer the border between covered and uncovered
     reachable floor became (negative: shorter), ``stopped`` whether the robot's centre
-    moved less than ``cfg.stop_distance`` this step."""
+    moved less than ``cfg.stop_distance`` this step, ``stall_ended`` whether the stall
+    limit ends the episode at this step."""
     collision = (cfg.collision_penalty if in_contact else 0.0) + (
         cfg.collision_onset_penalty if new_contact else 0.0)
     return {
@@ -42,4 +43,5 @@ def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_co
         "reward_frontier": cfg.frontier_weight * frontier_gain,
         "reward_border": -cfg.border_weight * border_growth,
         "reward_stop": -cfg.stop_penalty if stopped else 0.0,
+        "reward_stall": -cfg.stall_penalty if stall_ended else 0.0,
     }

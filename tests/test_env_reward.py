@@ -17,7 +17,7 @@ def make(**kwargs):
 
 
 SHAPED = dict(area_weight=50.0, time_penalty=0.05, collision_onset_penalty=2.0,
-              frontier_weight=2.0, border_weight=4.0, stop_penalty=0.1)
+              frontier_weight=2.0, border_weight=4.0, stop_penalty=0.1, stall_penalty=5.0)
 
 
 @pytest.mark.parametrize("kwargs", [{}, SHAPED], ids=["paper", "shaped"])
@@ -110,3 +110,20 @@ def test_stop_term_charges_standing_and_turning_on_the_spot_not_driving():
         stops[name] = terms[10:]  # past the start-up
     assert all(t == -0.1 for t in stops["stand"]) and all(t == -0.1 for t in stops["turn"])
     assert all(t == 0.0 for t in stops["drive"])
+
+
+def test_stall_term_is_paid_on_the_step_the_stall_limit_ends_the_episode():
+    """Zero torques: no new floor after the first step, so the 20th step after it ends the
+    episode, and only that step pays the stall penalty (in the reward too)."""
+    env = make(stall_limit=20, stall_penalty=5.0).unwrapped
+    env.reset(seed=2)
+    steps = []
+    truncated = False
+    while not truncated:
+        _, reward, _, truncated, info = env.step(np.zeros(2))
+        steps.append((info["reward_stall"], reward, sum(info[k] for k in TERMS)))
+    assert [s for s, _, _ in steps[:-1]] == [0.0] * (len(steps) - 1) and steps[-1][0] == -5.0
+    assert steps[-1][1] == pytest.approx(steps[-1][2]) and 20 <= len(steps) < 40
+    env = make(stall_penalty=5.0).unwrapped  # no stall limit: never paid
+    env.reset(seed=2)
+    assert all(env.step(np.zeros(2))[4]["reward_stall"] == 0.0 for _ in range(60))
