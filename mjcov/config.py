@@ -100,7 +100,8 @@ class RewardConfig:
     stall_penalty: float = 0.0
     """Shaping: penalty paid once, on the step at which the stall limit ends the episode
     (stall_limit steps in a row without new floor), so that a training episode that gives
-    up costs more than one that covers on. Needs a stall_limit to fire. 0: off."""
+    up costs more than one that covers on. Needs a stall_limit to fire; not paid on a step
+    whose physics diverged. 0: off."""
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "collision_penalty", "collision_onset_penalty",

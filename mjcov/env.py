@@ -80,7 +80,7 @@ class CoverageEnv(gym.Env):
     ``reward_stop = -stop_penalty`` on a step in which the robot's centre moved less than
     ``stop_distance`` (standing, or turning on the spot; not on an unstable step);
     ``reward_stall = -stall_penalty`` once, on the step at which the ``stall_limit`` ends
-    the episode.
+    the episode (not on an unstable step).
 
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed
@@ -199,7 +199,7 @@ class CoverageEnv(gym.Env):
         stall_ended = limit is not None and self._stalled >= limit
         terms = reward_terms(self.config.reward, gain, dist, touching, onset, gain * self._area,
                              0.0 if unstable else frontier - self._frontier, border_growth,
-                             stopped, stall_ended)
+                             stopped, stall_ended and not unstable)
         terminated = (self.grid.coverage >= self.config.coverage_goal
                       or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
         truncated = unstable or self.steps >= self.max_episode_steps or stall_ended

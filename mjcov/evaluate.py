@@ -105,7 +105,8 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
     """One episode of one policy on one world: the record, a coverage curve and, with
     ``keep_path``, the robot's positions (for the path figure). ``measure(env)``, called
     on the env at the end, adds fields to the record (scripts/border_at_end.py);
-    ``watch(env)`` is called after every step (scripts/compass_agreement.py);
+    ``watch(env)`` is called after the reset and after every step
+    (scripts/compass_agreement.py, scripts/where_it_stops.py);
     ``perturb(action)`` replaces each action before the env gets it
     (scripts/noisy_actions.py)."""
     from mjcov.env import CoverageEnv
@@ -155,6 +156,8 @@ def _drive(env, policy, seed: int, max_steps: int | None, watch: Callable[[Any],
         policy.reset(env)
     limit = min(max_steps or info["max_episode_steps"], info["max_episode_steps"])
     ep = _Episode(info, [(0, info["coverage"], 0.0)], [env.pose[:2]])
+    if watch is not None:
+        watch(env)
     for _ in range(limit):
         t = time.perf_counter()
         action = policy.act(obs, ep.info)

@@ -3,10 +3,12 @@
 The paper's equation (1), ``r_t = alpha * (C_t - C_{t-1}) - beta * d(s_t, s_{t-1})``, plus
 a penalty for each step that ends in contact with a wall or a box. Shaping terms that are
 off by default (weight 0) make the reward independent of the map size and make standing
-still and bumping cost: new floor in m², a time penalty, a penalty per contact onset, and
-a potential-based pull towards the nearest floor not yet covered, and a penalty on the
-growth of the border between covered and uncovered reachable floor (the total variation term of
-Jonnarth et al., ICML 2024: it makes leaving islands cost and closing them pay).
+still and bumping cost: new floor in m², a time penalty, a penalty per contact onset, a
+potential-based pull towards the nearest floor not yet covered, a penalty on the growth
+of the border between covered and uncovered reachable floor (the total variation term of
+Jonnarth et al., ICML 2024: it makes leaving islands cost and closing them pay), a
+penalty per step spent standing or turning on the spot, and a penalty paid once when the
+stall limit ends a training episode.
 The env returns every term in ``info`` as ``reward_<name>``; the reward is their sum.
 """
 

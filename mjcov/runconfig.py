@@ -6,9 +6,10 @@ machinery. ``mjcov.train`` re-exports both.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import mjcov
 from mjcov.config import check_range
@@ -18,11 +19,14 @@ INVOCATION_ONLY = ("resume", "change_task")
 """TrainConfig fields that describe one invocation: a resume takes every other option it
 is not given from the checkpoint's saved config, never these."""
 
-LEARNING_OPTIONS = ("seed", "learning_starts", "utd_ratio", "buffer_size", "eval_every",
+LEARNING_OPTIONS = ("learning_starts", "utd_ratio", "buffer_size", "eval_every",
                     "eval_episodes", "eval_max_steps")
-"""TrainConfig fields that shape what a run learns or which evaluation picks best.pt: a
-resume that changes one records it in the run's history. The others name files, count
-steps or describe one invocation."""
+"""TrainConfig fields that shape what a run learns or how it is evaluated: a resume that
+changes one records it in the run's history. The others name files, count steps or
+describe one invocation; the seed does nothing on resume (the RNG states are restored)."""
+EVAL_OPTIONS = ("eval_episodes", "eval_max_steps")
+"""LEARNING_OPTIONS that change what an evaluation measures: a resume that changes one
+starts best.pt afresh, as a new task does."""
 
 
 @dataclass(frozen=True)
@@ -109,3 +113,11 @@ class TrainResult:
     """Wall time of those steps, evaluations excluded."""
     learn_cpu_seconds: float = 0.0
     """CPU time of this process over those steps (all its threads)."""
+
+
+def option_changes(saved: dict[str, Any], cfg: TrainConfig) -> dict[str, list[Any]]:
+    """The LEARNING_OPTIONS that ``cfg`` changes from a checkpoint's saved train config
+    (those it recorded): name -> [old, new]."""
+    current = dataclasses.asdict(cfg)
+    return {k: [saved[k], current[k]] for k in LEARNING_OPTIONS
+            if k in saved and saved[k] != current[k]}

@@ -25,7 +25,7 @@ from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td
 from mjcov.config import POLICY_ARGS, EnvConfig
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
-from mjcov.runconfig import LEARNING_OPTIONS, TrainConfig, TrainResult
+from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult, option_changes
 from mjcov.runlog import BEST, LATEST
 from mjcov.trainutil import (PLACE, ActionScaler, Evaluator, StopOnSignal, ThreadTuner,
                              describe, describe_changes, extend_history, layout_of, make_env,
@@ -272,8 +272,9 @@ class Trainer:
         return self.step
 
     def _note_changes(self, ckpt: dict[str, Any]) -> None:
-        """Say what this resume changed, and add it to the run's history. A new task gets
-        a fresh best.pt, since best.pt ranks evaluations of one task only."""
+        """Say what this resume changed, and add it to the run's history. A new task or
+        new evaluation settings get a fresh best.pt, since best.pt ranks evaluations of
+        one kind only."""
         task = setting_changes(ckpt["env_kwargs"], self.env_kwargs)
         if task:
             self.best = None
@@ -285,17 +286,13 @@ class Trainer:
         learner = setting_changes(dataclasses.asdict(TD3Config()) | saved, current)
         if learner:
             self.log(f"the learner's settings changed on resume: {describe_changes(learner)}")
-        options = self._option_changes(ckpt.get("train_config", {}))
+        options = option_changes(ckpt.get("train_config", {}), self.cfg)
         if options:
             self.log(f"the training options changed on resume: {describe_changes(options)}")
+        if set(options) & set(EVAL_OPTIONS):
+            self.best = None
         self.history = extend_history(ckpt.get("history"),
                                       self._segment(task | learner | options))
-
-    def _option_changes(self, saved: dict[str, Any]) -> dict[str, list[Any]]:
-        """The LEARNING_OPTIONS this resume changed (those the checkpoint recorded)."""
-        current = dataclasses.asdict(self.cfg)
-        names = [k for k in LEARNING_OPTIONS if k in saved]
-        return setting_changes({k: saved[k] for k in names}, {k: current[k] for k in names})
 
 
 def train(cfg: TrainConfig, td3: TD3Config, env_cfg: EnvConfig,

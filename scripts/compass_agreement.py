@@ -34,6 +34,8 @@ class Agreement:
         self.dists: list[tuple[bool, float, float]] = []  # (late, route m, straight m)
 
     def __call__(self, env: Any) -> None:
+        if env.steps == 0:  # the start: compared from the first step on
+            return
         by_route, straight = env.compass_target(True), env.compass_target(False)
         if by_route is None or straight is None:
             return

@@ -25,15 +25,18 @@ from _episodes import compass_kwargs, mean, median, parser, print_rows, run  # b
 
 
 class Readings:
-    """After each step: the route compass's length (NaN when it knows no open cell),
-    whether the robot touches anything, and the true distance to uncovered floor."""
+    """At the start and after each step: the robot's position, the route compass's length
+    (NaN when it knows no open cell), whether the robot touches anything, and the true
+    distance to uncovered floor."""
 
     def __init__(self) -> None:
+        self.path: list[tuple[float, float]] = []
         self.rows: list[tuple[float, bool, float]] = []
 
     def __call__(self, env: Any) -> None:
-        target = env.compass_target(True)
+        target = env.compass_target(by_route=True)
         x, y, _ = env.pose
+        self.path.append((x, y))
         self.rows.append((math.nan if target is None else target[2], env.sim.in_contact(),
                           env.grid.nearest_uncovered(x, y, env.config.world.cell_size)))
 
@@ -43,10 +46,10 @@ def episode(job: tuple[str, int, int, dict[str, Any]]) -> dict[str, Any]:
     distances, to compare with)."""
     spec, grid, seed, kwargs = job
     readings = Readings()
-    rec = run_episode(spec, grid, seed, env_kwargs=kwargs, keep_path=True, watch=readings)
-    mask = stopped_mask(rec.pop("path"))  # entry k: after step STOP_WINDOW + k
-    stops = [readings.rows[STOP_WINDOW + k - 1] for k, stopped in enumerate(mask) if stopped]
-    return rec | {"stops": stops, "floor_m": [f for _, _, f in readings.rows]}
+    rec = run_episode(spec, grid, seed, env_kwargs=kwargs, watch=readings)
+    mask = stopped_mask(readings.path)  # entry k: after step STOP_WINDOW + k
+    stops = [readings.rows[STOP_WINDOW + k] for k, stopped in enumerate(mask) if stopped]
+    return rec | {"stops": stops, "floor_m_steps": [f for _, _, f in readings.rows[1:]]}
 
 
 def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
@@ -59,7 +62,7 @@ def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
             "known": mean(not math.isnan(route) for route, _, _ in stops),
             "route_m": median(known), "touching": mean(t for _, t, _ in stops),
             "floor_m": median(f for _, _, f in stops),
-            "floor_m_all_steps": median(f for e in eps for f in e["floor_m"])}
+            "floor_m_all_steps": median(f for e in eps for f in e["floor_m_steps"])}
 
 
 def main() -> None:

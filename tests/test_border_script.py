@@ -7,7 +7,7 @@ import pytest
 
 from mjcov.evaluate import run_episode
 
-from episode_scripts import run_script
+from episode_scripts import assert_one_line_error, run_script
 
 _run = partial(run_script, "border_at_end.py")
 
@@ -29,4 +29,4 @@ def test_same_episode_as_mjcov_eval_and_a_border_left() -> None:
 ])
 def test_bad_input_is_one_line(args, named) -> None:
     r = _run(*args)
-    assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr
+    assert_one_line_error(r, named)

@@ -8,18 +8,19 @@ import pytest
 from mjcov.env import CoverageEnv
 from mjcov.evaluate import run_episode
 
-from episode_scripts import run_script  # first: it puts scripts/ on the path
+from episode_scripts import (  # first: it puts scripts/ on the path
+    assert_one_line_error, assert_refuses_a_policy_without_the_compass, run_script)
 import compass_agreement
-from policy_files import write_policy
 
-_run = partial(run_script, "compass_agreement.py")
+SCRIPT = "compass_agreement.py"
+_run = partial(run_script, SCRIPT)
 
 
-def test_watch_sees_every_step_of_mjcov_evals_episode() -> None:
+def test_watch_sees_the_start_and_every_step_of_mjcov_evals_episode() -> None:
     seen = []
     record = run_episode("greedy", 16, 3, env_kwargs={"compass": True},
                          watch=lambda env: seen.append(env.steps))
-    assert seen == list(range(1, record["steps"] + 1))
+    assert seen == list(range(record["steps"] + 1))
     assert record["coverage"] == run_episode("greedy", 16, 3)["coverage"]
 
 
@@ -58,11 +59,8 @@ def test_agreement_counts_bearings_apart_by_hand() -> None:
 ])
 def test_bad_input_is_one_line(args, named) -> None:
     r = _run(*args)
-    assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr, r.stderr
+    assert_one_line_error(r, named)
 
 
 def test_a_policy_without_the_compass_is_one_line(tmp_path) -> None:
-    path = write_policy(tmp_path / "plain.pt", {"grid_size": 16})
-    r = _run(f"td3:{path}", "--seeds", "1")
-    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert "trained without --compass" in r.stderr
+    assert_refuses_a_policy_without_the_compass(SCRIPT, tmp_path)

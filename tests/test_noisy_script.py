@@ -8,7 +8,7 @@ import pytest
 
 from mjcov.evaluate import run_episode
 
-from episode_scripts import run_script  # first: it puts scripts/ on the path
+from episode_scripts import assert_one_line_error, run_script  # first: puts scripts/ on the path
 import noisy_actions
 from _episodes import json_line
 
@@ -50,4 +50,4 @@ def test_sigma_zero_is_mjcov_evals_episode_and_noise_changes_it() -> None:
 ])
 def test_bad_input_is_one_line(args, named) -> None:
     r = _run(*args)
-    assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr, r.stderr
+    assert_one_line_error(r, named)

@@ -50,8 +50,8 @@ def test_same_seed_same_weights_and_resume_is_deterministic(tmp_path: Path) -> N
 
 def _small_run(out: Path, steps: int, **over: object) -> TrainConfig:
     """A short quiet run of the toy task, evaluated every 100 steps."""
-    return TrainConfig(total_steps=steps, learning_starts=50, eval_every=100, eval_episodes=1,
-                       buffer_size=500, out=str(out), **(QUIET | over))
+    return TrainConfig(**(dict(total_steps=steps, learning_starts=50, eval_every=100,
+                               eval_episodes=1, buffer_size=500, out=str(out)) | QUIET | over))
 
 
 def _resuming(tmp_path: Path, steps: int, **over: object) -> TrainConfig:
@@ -190,3 +190,19 @@ def test_only_latest_resumes_in_place_and_a_policy_only_checkpoint_not_at_all(
           env_fn=PointGoal, log=lambda s: None)
     assert checkpoint.load(tmp_path / "on" / LATEST)["counters"]["step"] == 200
     assert checkpoint.load(tmp_path / "run" / LATEST)["counters"]["step"] == 100
+
+
+def test_new_evaluation_settings_on_resume_start_best_afresh(tmp_path: Path) -> None:
+    """best.pt ranks evaluations of one kind: an unbeatable best from before survives a
+    plain resume, not one that changes how the evaluations are run."""
+    train(_resuming(tmp_path, 100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    ck = checkpoint.load(tmp_path / LATEST)
+    ck["best"] = {"step": 100, "coverage": 2.0, "path_length": 0.0, "return": 1e9}
+    checkpoint.save(tmp_path / LATEST, ck)
+    train(_resuming(tmp_path, 200), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    assert checkpoint.load(tmp_path / LATEST)["best"]["step"] == 100
+    lines: list[str] = []
+    train(_resuming(tmp_path, 300, eval_episodes=2), SMALL, EnvConfig(), env_fn=PointGoal,
+          log=lines.append)
+    assert checkpoint.load(tmp_path / LATEST)["best"]["step"] == 300
+    assert "the training options changed on resume: eval_episodes 1 -> 2" in lines

@@ -78,6 +78,9 @@ def test_stop_term_is_minus_the_penalty_on_a_stopped_step_only():
     assert reward_terms(cfg, 0.0, 0.0, False, stopped=True)["reward_stop"] == -0.1
     assert reward_terms(cfg, 0.0, 0.05, False, stopped=False)["reward_stop"] == 0.0
     assert reward_terms(RewardConfig(), 0.0, 0.0, False, stopped=True)["reward_stop"] == 0.0
+    for bad in (2.0, 0.0):
+        with pytest.raises(ValueError, match="stop_distance"):
+            RewardConfig(stop_distance=bad)
 
 
 def test_stall_term_is_paid_once_when_the_stall_limit_ends_the_episode():
@@ -85,6 +88,3 @@ def test_stall_term_is_paid_once_when_the_stall_limit_ends_the_episode():
     assert reward_terms(cfg, 0.0, 0.0, False, stall_ended=True)["reward_stall"] == -5.0
     assert reward_terms(cfg, 0.0, 0.0, False, stall_ended=False)["reward_stall"] == 0.0
     assert reward_terms(RewardConfig(), 0.0, 0.0, False, stall_ended=True)["reward_stall"] == 0.0
-    for bad in (2.0, 0.0):
-        with pytest.raises(ValueError, match="stop_distance"):
-            RewardConfig(stop_distance=bad)

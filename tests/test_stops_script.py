@@ -1,7 +1,6 @@
 """scripts/where_it_stops.py: what floor was left where a policy stops."""
 
 import json
-import math
 from functools import partial
 from types import SimpleNamespace
 
@@ -10,11 +9,13 @@ import pytest
 from mjcov import evaluate
 from mjcov.metrics import STOP_WINDOW
 
-from episode_scripts import run_script  # first: it puts scripts/ on the path
+from episode_scripts import (  # first: it puts scripts/ on the path
+    assert_one_line_error, assert_refuses_a_policy_without_the_compass, run_script)
 import where_it_stops
-from policy_files import write_policy
+from _episodes import json_line
 
-_run = partial(run_script, "where_it_stops.py")
+SCRIPT = "where_it_stops.py"
+_run = partial(run_script, SCRIPT)
 
 
 def test_a_robot_that_stands_still_is_read_at_every_stopped_step(monkeypatch) -> None:
@@ -24,7 +25,7 @@ def test_a_robot_that_stands_still_is_read_at_every_stopped_step(monkeypatch) ->
     monkeypatch.setattr(evaluate, "make_policy", lambda spec, seed: ("still", still))
     ep = where_it_stops.episode(("still", 16, 3, {"compass": True, "time_limit_factor": 0.4}))
     assert len(ep["stops"]) == ep["stopped_steps"] == ep["steps"] - STOP_WINDOW + 1
-    assert len(ep["floor_m"]) == ep["steps"]
+    assert len(ep["floor_m_steps"]) == ep["steps"]
     row = where_it_stops.summary("still", [ep])
     assert row["known"] == 1.0 and row["touching"] == 0.0
     assert 0.15 <= row["floor_m"] <= 0.3  # the first cells past the 0.15 m footprint
@@ -39,10 +40,17 @@ def test_a_planners_stops_and_their_summary() -> None:
     assert row["floor_m"] > 0.0 and row["floor_m_all_steps"] > 0.0
 
 
+def test_the_stops_are_the_ones_mjcov_eval_counts() -> None:
+    """A random policy's stops, on exact positions: the same count as the record's."""
+    for seed in range(4):
+        ep = where_it_stops.episode(("random", 16, seed, {"compass": True}))
+        assert len(ep["stops"]) == ep["stopped_steps"] > 0
+
+
 def test_no_stops_summarise_as_null() -> None:
-    ep = {"coverage": 0.5, "stops": [], "floor_m": [0.2, 0.3]}
-    row = where_it_stops.summary("x", [ep])
-    assert row["stopped_steps"] == 0 and math.isnan(row["known"])
+    ep = {"coverage": 0.5, "stops": [], "floor_m_steps": [0.2, 0.3]}
+    row = json.loads(json_line(where_it_stops.summary("x", [ep])))
+    assert row["stopped_steps"] == 0 and row["known"] is None and row["floor_m"] is None
     assert row["floor_m_all_steps"] == pytest.approx(0.25)
 
 
@@ -52,11 +60,8 @@ def test_no_stops_summarise_as_null() -> None:
 ])
 def test_bad_input_is_one_line(args, named) -> None:
     r = _run(*args)
-    assert r.returncode == 2 and "Traceback" not in r.stderr and named in r.stderr, r.stderr
+    assert_one_line_error(r, named)
 
 
 def test_a_policy_without_the_compass_is_one_line(tmp_path) -> None:
-    path = write_policy(tmp_path / "plain.pt", {"grid_size": 16})
-    r = _run(f"td3:{path}", "--seeds", "1")
-    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert "trained without --compass" in r.stderr
+    assert_refuses_a_policy_without_the_compass(SCRIPT, tmp_path)
