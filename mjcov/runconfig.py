@@ -36,7 +36,8 @@ class TrainConfig:
     total_steps: int = 200_000
     """Env steps to train for (counted across resumes)."""
     seed: int = 0
-    """Seed of the networks' init, exploration, replay sampling and training-map seeds."""
+    """Seed of the networks' init, exploration, replay sampling and training-map seeds (a
+    resume restores the run's RNG states; mjcov-train refuses a different seed there)."""
     out: str | None = field(default=None, metadata={"metavar": "DIR"})
     """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder, from
     its latest.pt only)."""

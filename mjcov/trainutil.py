@@ -275,10 +275,15 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
 
     The run folder defaults to the checkpoint's folder. Explicit env or network options
     that differ from the checkpoint are then refused by the trainer's compatibility check,
-    unless this invocation says --change-task (runconfig.INVOCATION_ONLY).
+    unless this invocation says --change-task (runconfig.INVOCATION_ONLY); a different
+    --seed is refused here, since the restored RNG states would make it do nothing.
     """
     saved = checkpoint.load(cfg.resume)
     checkpoint.check_resumable(saved, cfg.resume)
+    seed = saved.get("train_config", {}).get("seed", cfg.seed)
+    if "seed" in explicit and cfg.seed != seed:
+        raise ValueError(f"--seed {cfg.seed} would do nothing on resume: the run continues "
+                         f"with the RNG states of seed {seed}; drop --seed, or start a new run")
 
     def merged(current: Any, saved_fields: dict[str, Any], extra: dict[str, Any]) -> Any:
         names = {f.name for f in dataclasses.fields(current)}

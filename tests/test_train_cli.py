@@ -147,6 +147,8 @@ def test_cli_trains_on_mjcoverage_and_refuses_other_env_args(tmp_path: Path) -> 
                           "incompatible", "stall_limit=None in the checkpoint, 50 here")
     assert_one_line_error(cli("--resume", tmp_path / LATEST, "--grid-size", "60",
                               "--change-task"), "grid_size=40 in the checkpoint, 60 here")
+    assert_one_line_error(cli("--resume", tmp_path / LATEST, "--seed", "3"),
+                          "--seed 3 would do nothing on resume", "seed 0")
     r = cli("--resume", tmp_path / LATEST, "--stall-limit", "50", "--time-limit-factor", "2",
             "--change-task", "--total-steps", "350")
     assert r.returncode == 0, r.stderr
