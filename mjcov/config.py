@@ -112,7 +112,7 @@ class RewardConfig:
 
 
 POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame_skip",
-               "map_size", "map_scales", "open_map", "compass", "compass_route")
+               "map_size", "map_scales", "open_map", "compass", "compass_route", "stall_clock")
 """Env arguments a trained policy brings to evaluation and rendering: what it senses and
 what its actions do, and its map size as a default. The rest (obstacles, time limit, goal,
 reward) is the task, which the caller sets: the same for every policy compared."""
@@ -159,6 +159,11 @@ class EnvConfig:
     it reaches, at a waypoint about 0.5 m along, with the distance measured along the
     route. Replanned every step; travels with a trained policy. Off: straight at the
     nearest open cell, through any box."""
+    stall_clock: int | None = None
+    """Add a clock to the observation: min(k / stall_clock, 1), k the steps in a row
+    without new coverage, so that what a standing robot senses changes as it stands (a
+    deterministic policy otherwise sees the same observation, and does the same, for
+    ever). None: off, as in v0's default observation."""
 
     def __post_init__(self) -> None:
         check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)
@@ -168,6 +173,8 @@ class EnvConfig:
         check_range("time_limit_factor", self.time_limit_factor, 0.01, 100.0)
         if self.stall_limit is not None:
             check_range("stall_limit", self.stall_limit, 1, 10**9, integer=True)
+        if self.stall_clock is not None:
+            check_range("stall_clock", self.stall_clock, 1, 10**9, integer=True)
         check_range("map_size", self.map_size, 4, 64, integer=True)
         if self.map_size % 2:
             raise ValueError(f"map_size={self.map_size} must be even")

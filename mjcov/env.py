@@ -12,7 +12,8 @@ from mjcov import route, worldgen
 from mjcov.config import EnvConfig
 from mjcov.coverage import CoverageGrid, MultiScaleMaps
 from mjcov.mjcf import build_model, robot_dims
-from mjcov.observation import COMPASS_FEATURES, MOTION_FEATURES, compass_reading, obs_layout
+from mjcov.observation import (COMPASS_FEATURES, MOTION_FEATURES, clock_reading,
+                               compass_reading, obs_layout)
 from mjcov.reward import reward_terms
 from mjcov.sensors import Footprint, Ring
 from mjcov.sim import UPRIGHT_MIN, Simulation
@@ -57,9 +58,11 @@ class CoverageEnv(gym.Env):
       ``compass_route``, along a route around the sensed obstacles instead: the bearing of
       a waypoint 0.5 m along it, and as d the distance to the waypoint plus the route
       beyond it (mjcov.route); all 0 while no open cell is reachable.
+    - ``clock`` (1, only with ``stall_clock``): min(k / stall_clock, 1), k the steps in a
+      row without new coverage (0 after reset).
 
     With the defaults D = 16 + 6 + 4 * 2 * 16 * 16 = 2070; ``open_map`` adds
-    len(map_scales) * map_size**2, ``compass`` 4.
+    len(map_scales) * map_size**2, ``compass`` 4, ``stall_clock`` 1.
 
     ## Rewards
     The paper's equation (1) plus a collision term, each in ``info`` as ``reward_<name>``
@@ -112,7 +115,8 @@ class CoverageEnv(gym.Env):
     ## Version History
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
       ``open_map`` channel, the ``compass``, the ``border_weight`` term, the route
-      compass, ``compass_route``, and the ``stop_penalty`` and ``stall_penalty`` terms).
+      compass, ``compass_route``, the ``stop_penalty`` and ``stall_penalty`` terms, and
+      the ``stall_clock``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -195,6 +199,9 @@ class CoverageEnv(gym.Env):
         border_growth = (self.grid.border_edges - edges_before) * self.config.world.cell_size
         stopped = not unstable and dist < self.config.reward.stop_distance
         self._stalled = 0 if gain > 0 else self._stalled + 1
+        if self.config.stall_clock is not None:
+            self._obs[self.obs_layout["clock"][0]] = clock_reading(self._stalled,
+                                                                   self.config.stall_clock)
         limit = self.config.stall_limit
         stall_ended = limit is not None and self._stalled >= limit
         terms = reward_terms(self.config.reward, gain, dist, touching, onset, gain * self._area,

@@ -1,4 +1,4 @@
-"""The flat observation's layout, and the compass reading: pure Python, no physics.
+"""The flat observation's layout, the compass and the clock: pure Python, no physics.
 
 The env writes each part into its slice (``CoverageEnv.obs_layout``); policies and the
 networks read the same layout from a checkpoint.
@@ -24,6 +24,8 @@ def obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
                        cfg.map_size)}
     if cfg.compass:  # only then: the layouts of policies trained without it stay the same
         shapes["compass"] = (len(COMPASS_FEATURES),)
+    if cfg.stall_clock is not None:
+        shapes["clock"] = (1,)
     layout, start = {}, 0
     for name, shape in shapes.items():
         stop = start + math.prod(shape)
@@ -42,3 +44,8 @@ def compass_reading(target: tuple[float, float, float] | None, yaw: float,
     dx, dy, d = target
     bearing = math.atan2(dy, dx) - yaw
     return math.sin(bearing), math.cos(bearing), d / (d + max_range), 1.0
+
+
+def clock_reading(stalled: int, period: int) -> float:
+    """The clock feature: the steps in a row without new coverage over ``period``, up to 1."""
+    return min(stalled / period, 1.0)
