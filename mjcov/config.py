@@ -161,9 +161,10 @@ class EnvConfig:
     nearest open cell, through any box."""
     stall_clock: int | None = None
     """Add a clock to the observation: min(k / stall_clock, 1), k the steps in a row
-    without new coverage, so that what a standing robot senses changes as it stands (a
-    deterministic policy otherwise sees the same observation, and does the same, for
-    ever). None: off, as in v0's default observation."""
+    without new coverage, so that what a standing robot senses changes for its first
+    stall_clock steps (a deterministic policy otherwise sees the same observation, and
+    does the same, until something moves it). At most the training's stall_limit, or
+    evaluation shows readings that training never did. None: off, as in v0's default."""
 
     def __post_init__(self) -> None:
         check_range("num_rangefinders", self.num_rangefinders, 4, 64, integer=True)

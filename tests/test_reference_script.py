@@ -36,13 +36,13 @@ def stand_in(tmp_path: Path, status: int) -> str:
 
 
 def test_resume_at_stops_and_resumes_the_run(tmp_path: Path) -> None:
-    r = run(tmp_path / "run", *TINY, STEPS="300", RESUME_AT="100 200", MAPS="4")
+    r = run(tmp_path / "run", *TINY, STEPS="300", RESUME_AT="100 200", MAPS="4", SEED="2")
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("resumed from") == 2 and "at step 200" in r.stdout
     kept = sorted((tmp_path / "run" / "checkpoints").iterdir())
     assert [p.name for p in kept] == ["step-100.pt", "step-200.pt", "step-300.pt"]
     ck = checkpoint.load(tmp_path / "run" / "latest.pt")
-    assert ck["counters"]["step"] == 300
+    assert ck["counters"]["step"] == 300 and ck["train_config"]["seed"] == 2
     assert ck["env_kwargs"]["map_size"] == 4 and ck["env_kwargs"]["map_scales"][-1] == 32
 
 
