@@ -58,6 +58,8 @@ class EvalConfig:
     """Cap on env steps per episode (None: the env's own time limit)."""
     rerun: bool = False
     """Rerun episodes already recorded in OUT/results.json (default: keep them, run the rest)."""
+    progress: bool = True
+    """Show a progress bar over the episodes (episodes/s, time left)."""
 
     def __post_init__(self) -> None:
         check_range("workers", self.workers, 1, 256, integer=True)

@@ -117,6 +117,15 @@ def test_cli_writes_results_and_plots(tmp_path):
         assert (out / name).stat().st_size > 0
 
 
+@pytest.mark.parametrize("flag", [[], ["--no-progress"]])
+def test_cli_progress_bar_is_shown_unless_asked_not_to(tmp_path, flag):
+    r = subprocess.run([sys.executable, "-m", "mjcov.cli.eval", "--policy", "random",
+                        "--seeds", "1000", "--max-steps", "5", "--workers", "1",
+                        "--out", str(tmp_path), *flag], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert ("episodes:" in r.stderr) == (not flag)
+
+
 def test_cli_bad_policy_is_one_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "mjcov.cli.eval", "--policy", "nonsense",
                         "--out", str(tmp_path)], capture_output=True, text=True)

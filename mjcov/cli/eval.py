@@ -39,7 +39,8 @@ def main(argv: list[str] | None = None) -> int:
         cfg = build_config(EvalConfig, args)
         out = Path(cfg.out)
         out.mkdir(parents=True, exist_ok=True)
-        with tqdm(total=len(cfg.episodes()), desc="episodes", unit="ep") as bar:
+        with tqdm(total=len(cfg.episodes()), desc="episodes", unit="ep",
+                  disable=not cfg.progress) as bar:
             records = run_all(cfg, bar, save=out / RESULTS_JSON)
     except (ValueError, PolicyError, OSError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
