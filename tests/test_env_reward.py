@@ -101,13 +101,16 @@ def test_border_weight_changes_only_its_own_term():
 
 def test_stop_term_charges_standing_and_turning_on_the_spot_not_driving():
     """Zero torques: the robot stands (every step past its settling is charged); equal and
-    opposite torques turn it on the spot (charged too); full torque drives (not charged)."""
-    env = make(stop_penalty=0.1).unwrapped
+    opposite torques turn it on the spot (charged too); full torque drives (not charged).
+    No boxes: a box in the way would stop the driving robot, which is then rightly charged
+    (seed 2 with boxes drove into one on this project's AMD EPYC)."""
+    env = make(stop_penalty=0.1, num_obstacles=0).unwrapped
     stops = {}
     for name, action in (("stand", (0.0, 0.0)), ("turn", (-0.6, 0.6)), ("drive", (1.0, 1.0))):
         env.reset(seed=2)
-        terms = [env.step(np.array(action))[4]["reward_stop"] for _ in range(30)]
-        stops[name] = terms[10:]  # past the start-up
+        infos = [env.step(np.array(action))[4] for _ in range(30)]
+        assert infos[-1]["collisions"] == 0, f"{name}: the robot touched something"
+        stops[name] = [i["reward_stop"] for i in infos[10:]]  # past the start-up
     assert all(t == -0.1 for t in stops["stand"]) and all(t == -0.1 for t in stops["turn"])
     assert all(t == 0.0 for t in stops["drive"])
 
