@@ -103,7 +103,7 @@ def test_stop_term_charges_standing_and_turning_on_the_spot_not_driving():
     """Zero torques: the robot stands (every step past its settling is charged); equal and
     opposite torques turn it on the spot (charged too); full torque drives (not charged).
     No boxes: a box in the way would stop the driving robot, which is then rightly charged
-    (seed 2 with boxes drove into one on this project's AMD EPYC)."""
+    (seed 2 with boxes drove into one with mujoco 4.0.1 and 4.2.0, not with 4.1.0)."""
     env = make(stop_penalty=0.1, num_obstacles=0).unwrapped
     stops = {}
     for name, action in (("stand", (0.0, 0.0)), ("turn", (-0.6, 0.6)), ("drive", (1.0, 1.0))):
