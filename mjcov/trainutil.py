@@ -12,6 +12,7 @@ from types import FrameType
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import torch
 from tqdm import tqdm
@@ -229,19 +230,22 @@ def merge_changes(first: dict[str, list[Any]],
 
 
 UNRECORDED = "unrecorded"
-"""Every field (machine, version, device, dtype) of a run's part trained before mjcov
-kept a run's history."""
-PLACE = ("machine", "mjcov_version", "device", "obs_matmul_dtype")
+"""Every field (machine, versions, device, dtype) of a run's part trained before mjcov
+kept a run's history (or before it kept that field)."""
+PLACE = ("machine", "mjcov_version", "mujoco_version", "torch_version", "device",
+         "obs_matmul_dtype")
 """What a history entry records about where (and with what) its part of the run trained."""
 
 
 def segment(step: int, changed: dict[str, list[Any]], device: str,
             obs_matmul: str) -> dict[str, Any]:
     """One entry of a run's history: the step this process (re)started it at, the
-    machine, version, device and first-layer matmul dtype it runs with, and the settings
+    machine, versions, device and first-layer matmul dtype it runs with, and the settings
     its resume changed. Training is bit for bit only on one kind of CPU (--obs-matmul
-    auto is bfloat16 where the CPU has AMX), so a run says where each part was made."""
-    place = (describe_machine(), mjcov.__version__, device, obs_matmul)
+    auto is bfloat16 where the CPU has AMX) with the same mujoco and torch (mujoco 4.0.1,
+    4.1.0 and 4.2.0 simulate differently), so a run says where each part was made."""
+    place = (describe_machine(), mjcov.__version__, mujoco.__version__, str(torch.__version__),
+             device, obs_matmul)
     return {"from_step": step, **dict(zip(PLACE, place, strict=True)), "changed": changed}
 
 

@@ -6,8 +6,10 @@ import dataclasses
 import json
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
+import torch
 
 from mjcov import checkpoint, trainutil
 from mjcov.agent import TD3Config
@@ -96,7 +98,8 @@ def test_resume_of_a_checkpoint_older_than_an_env_argument(tmp_path: Path) -> No
 def test_a_resumed_run_records_where_and_with_what_each_part_trained(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The history in config.json and the checkpoint: each part's first step, machine,
-    device, matmul dtype and changed settings (a resume may change gamma, e.g.)."""
+    mujoco and torch versions, device, matmul dtype and changed settings (a resume may
+    change gamma, e.g.)."""
     def cfg(steps: int, **over: object) -> TrainConfig:
         return _resuming(tmp_path, steps, **over)
 
@@ -108,6 +111,8 @@ def test_a_resumed_run_records_where_and_with_what_each_part_trained(
     assert parts() == [(0, here, {})]
     first = checkpoint.load(tmp_path / LATEST)["history"][0]
     assert (first["device"], first["obs_matmul_dtype"]) == ("cpu", "torch.float32")
+    assert (first["mujoco_version"], first["torch_version"]) == (mujoco.__version__,
+                                                                 str(torch.__version__))
     monkeypatch.setattr(trainutil, "describe_machine", lambda: "another CPU")
     lines: list[str] = []
     train(cfg(200, change_task=True), g995, EnvConfig(time_limit_factor=2.0),
