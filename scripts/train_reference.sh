@@ -1,25 +1,28 @@
 #!/usr/bin/env bash
 # Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md,
-# fourteenth session): seed 2 of the route-compass recipe, 1.1M steps, stopped at 700k and
-# 900k, its checkpoint at 1.1M:
+# sixteenth to eighteenth sessions): seed 0 of the route-compass recipe with the clock in
+# the observation (--stall-clock 100), 700k steps in one go, its checkpoint at 700k:
+#   OUT=runs/td3-clock-s0 SEED=0 MAPS=6 STEPS=700000 PICK=700000 EXPORT=1 \
+#     scripts/train_reference.sh --compass --compass-route --stall-clock 100 --no-progress
+# The shipped run is that command at commit e92c48f with mujoco 4.2.0 (pip's choice then;
+# pyproject.toml now pins 4.1.0, with which every shipped policy is evaluated), so with
+# 4.1.0 the command trains a policy of the same kind, not the same one; with mujoco==4.2.0
+# installed over the pin, the same run. Wall time on 2 shared vCPUs (AMD EPYC, float32):
+# 82 min, its control run beside it (and for 20 min a test-suite run). Picked as the best
+# of its checkpoints on the 20 validation maps (seeds 2000-2019): 83.9% at 700k, against
+# 83.1% for the policy it replaced; on the 50 test maps 85.4% against 80.2%.
+# The policy shipped in the fourteenth to seventeenth sessions (td3-bctl-s2, the route
+# compass without the clock, 1.1M steps, with mujoco 4.1.0) is
 #   OUT=runs/td3-route-s2 SEED=2 MAPS=6 STEPS=1100000 RESUME_AT="700000 900000" \
 #     PICK=1100000 EXPORT=1 scripts/train_reference.sh --compass --compass-route
-# That is the recipe. The shipped run trained its first 700k steps at commit cf271c2,
-# whose route compass review then changed (commit 69f888d: a slack of 1 cell around the
-# robot instead of 2, and the arena's edge blocked), so on this commit the command trains
-# a policy of the same kind, not the same one. The run itself, exactly:
-#   git worktree add ../mjcov-cf271c2 cf271c2   # and a venv there: pip install -e .
-#   (cd ../mjcov-cf271c2 && OUT=runs/td3-route-s2 SEED=2 MAPS=6 STEPS=700000 \
-#     scripts/train_reference.sh --compass --compass-route)
-#   mjcov-train --resume ../mjcov-cf271c2/runs/td3-route-s2/latest.pt \
-#     --out runs/td3-rcont-s2 --total-steps 900000 --no-progress   # here, on main
-#   mjcov-train --resume runs/td3-rcont-s2/latest.pt --out runs/td3-bctl-s2 \
-#     --total-steps 1100000 --no-progress
-#   python scripts/export_policy.py runs/td3-bctl-s2/checkpoints/step-1100000.pt \
-#     assets/checkpoints/td3_grid40.pt
-# Wall time on 2 shared vCPUs (AMD EPYC, float32): 61 + 22 + 42 min, with one to three
-# other runs beside it. Picked as the best of every checkpoint evaluated on the 20
-# validation maps (seeds 2000-2019) so far: 83.1% there.
+# on a commit of the same kind: its first 700k steps ran at commit cf271c2, whose route
+# compass review then changed (commit 69f888d: a slack of 1 cell around the robot instead
+# of 2, and the arena's edge blocked). Exactly: a worktree at cf271c2 (`git worktree add
+# ../mjcov-cf271c2 cf271c2`, a venv there), `OUT=runs/td3-route-s2 SEED=2 MAPS=6
+# STEPS=700000 scripts/train_reference.sh --compass --compass-route` there, then on main
+# `mjcov-train --resume ../mjcov-cf271c2/runs/td3-route-s2/latest.pt --out runs/td3-rcont-s2
+# --total-steps 900000 --no-progress` and `mjcov-train --resume runs/td3-rcont-s2/latest.pt
+# --out runs/td3-bctl-s2 --total-steps 1100000 --no-progress` (61 + 22 + 42 min).
 # The policy shipped from the seventh to the thirteenth session (td3-map6xl-s2, no
 # compass) is
 #   OUT=runs/td3-map6xl-s2 SEED=2 MAPS=6 STEPS=700000 RESUME_AT="200000 400000" \
@@ -84,7 +87,7 @@ RESUME_AT=${RESUME_AT:-}  # steps where the run stops and resumes, as the shippe
 PICK=${PICK:-}  # the step whose checkpoint EXPORT=1 exports: no default, so a bare
 # EXPORT=1 cannot put another run's checkpoint over the shipped one
 if [ "$EXPORT" = 1 ] && [ -z "$PICK" ]; then
-  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=1100000)" >&2
+  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=700000)" >&2
   exit 2
 fi
 MAPS=${MAPS:-8}
