@@ -40,7 +40,7 @@
 # factor 1) that also end after 100 steps without new floor (--stall-limit 100),
 # egocentric maps of five 8x8 crops (MAPS=8, the default here: --map-size 8 --map-scales
 # 1 2 4 8 16, 662 numbers of observation, not the env default's 2070; the shipped policy
-# uses MAPS=6, five 6x6 crops, and the compass: 386), evaluated every 25k steps on the held-out seeds
+# uses MAPS=6, five 6x6 crops, the compass and the clock: 387), evaluated every 25k steps on the held-out seeds
 # 10000-10004, every evaluation's checkpoint kept (--keep-checkpoints).
 #
 # The seventh session's file is checkpoints/step-700000.pt of the run `td3-map6xl-s2`:
