@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 from mjcov.atomic import atomic_write_text
 from mjcov.config import check_range
-from mjcov.machine import describe_machine
+from mjcov.machine import describe_libraries, describe_machine
 from mjcov.metrics import first_step, stopped_steps
 
 RESULTS_JSON = "results.json"
@@ -29,7 +29,7 @@ LOCK_FILE = ".mjcov-eval.lock"
 EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage", "path_length_m",
                   "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
                   "t99_steps", "lower_bound_m", "length_ratio", "stopped_steps", "terminated",
-                  "machine")
+                  "machine", "libraries")
 """Keys of every episode record."""
 CURVE_POINTS = 60
 """Points kept of each episode's coverage-against-path-length curve."""
@@ -135,6 +135,7 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
             "length_ratio": info["path_length"] / lower if lower > 0 else math.nan,
             "stopped_steps": stopped_steps(path),
             "terminated": ep.terminated, "machine": describe_machine(),
+            "libraries": describe_libraries(),
             "curve": [[s, round(c, 5), round(p, 4)] for s, c, p in keep]}
 
 

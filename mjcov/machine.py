@@ -1,8 +1,10 @@
-"""Which machine measured a number: its CPU model and count, recorded beside results.
+"""Which machine measured a number: its CPU model and count, and the versions of the
+libraries that simulate and compute, recorded beside results.
 
 Training and evaluation are deterministic on one machine, not across CPUs (the float
-kernels differ, and ``--obs-matmul auto`` picks bfloat16 only where the CPU has AMX), so
-every record of a measurement says where it was made.
+kernels differ, and ``--obs-matmul auto`` picks bfloat16 only where the CPU has AMX), nor
+across mujoco versions (4.0.1, 4.1.0 and 4.2.0 drive the same robot differently,
+docs/results.md), so every record of a measurement says where and with what it was made.
 """
 
 from __future__ import annotations
@@ -10,10 +12,13 @@ from __future__ import annotations
 import functools
 import os
 import platform
+from importlib import metadata
 from pathlib import Path
 
 CPUINFO = Path("/proc/cpuinfo")
 """Where Linux names the CPU model."""
+LIBRARIES = ("mujoco", "torch")
+"""The libraries whose versions change what a run or an episode measures."""
 
 
 @functools.cache  # read once per process: every episode record asks
@@ -41,3 +46,19 @@ def describe_machine(cpuinfo: Path = CPUINFO) -> str:
     """The CPU model and how many CPUs this process may use, e.g. "AMD EPYC, 2 CPUs"."""
     n = usable_cpus()
     return f"{cpu_model(cpuinfo)}, {n} CPU{'s' * (n != 1)}"
+
+
+@functools.cache  # read once per process: every episode record asks
+def library_versions() -> tuple[tuple[str, str], ...]:
+    """(name, installed version) of each of LIBRARIES, "not installed" where it is not."""
+    def version(name: str) -> str:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+    return tuple((name, version(name)) for name in LIBRARIES)
+
+
+def describe_libraries() -> str:
+    """The versions of LIBRARIES, e.g. "mujoco 4.1.0, torch 2.13.0+cpu"."""
+    return ", ".join(f"{name} {v}" for name, v in library_versions())

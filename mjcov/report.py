@@ -91,9 +91,10 @@ def _cell(rows: list[dict[str, Any]], key: str, decimals: int) -> str:
     return text + (f" ({', '.join(notes)})" if notes else "")
 
 
-def machines(records: list[dict[str, Any]]) -> str:
-    """The machines the episodes ran on, most episodes first ("unrecorded" before the field)."""
-    counts = Counter(r.get("machine", "unrecorded") for r in records)
+def machines(records: list[dict[str, Any]], key: str = "machine") -> str:
+    """The machines the episodes ran on (key="libraries": the library versions they ran
+    with), most episodes first ("unrecorded" before the field)."""
+    counts = Counter(r.get(key, "unrecorded") for r in records)
     if len(counts) == 1:
         return next(iter(counts))
     return "; ".join(f"{name} ({n} episode{'s' * (n != 1)})" for name, n in counts.most_common())
@@ -101,7 +102,8 @@ def machines(records: list[dict[str, Any]]) -> str:
 
 def results_markdown(records: list[dict[str, Any]], cell_size: float) -> str:
     """One table per grid size: the paper's three columns, then ours."""
-    lines = ["# Evaluation results", "", f"Measured on: {machines(records)}.", ""]
+    lines = ["# Evaluation results", "",
+             f"Measured on: {machines(records)}. With: {machines(records, 'libraries')}.", ""]
     for grid in sorted({r["grid_size"] for r in records}):
         rows = {p: rs for (g, p), rs in group(records).items() if g == grid}
         n = max(len(rs) for rs in rows.values())

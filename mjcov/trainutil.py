@@ -12,7 +12,6 @@ from types import FrameType
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import torch
 from tqdm import tqdm
@@ -20,7 +19,7 @@ from tqdm import tqdm
 import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.config import EnvConfig
-from mjcov.machine import describe_machine, usable_cpus
+from mjcov.machine import LIBRARIES, describe_machine, library_versions, usable_cpus
 from mjcov.runconfig import INVOCATION_ONLY
 
 EVAL_SEED_BASE = 10_000
@@ -231,8 +230,8 @@ def merge_changes(first: dict[str, list[Any]],
 
 UNRECORDED = "unrecorded"
 """Every field (machine, versions, device, dtype) of a run's part trained before mjcov
-kept a run's history (or before it kept that field)."""
-PLACE = ("machine", "mjcov_version", "mujoco_version", "torch_version", "device",
+kept a run's history."""
+PLACE = ("machine", "mjcov_version", *(f"{name}_version" for name in LIBRARIES), "device",
          "obs_matmul_dtype")
 """What a history entry records about where (and with what) its part of the run trained."""
 
@@ -242,10 +241,10 @@ def segment(step: int, changed: dict[str, list[Any]], device: str,
     """One entry of a run's history: the step this process (re)started it at, the
     machine, versions, device and first-layer matmul dtype it runs with, and the settings
     its resume changed. Training is bit for bit only on one kind of CPU (--obs-matmul
-    auto is bfloat16 where the CPU has AMX) with the same mujoco and torch (mujoco 4.0.1,
-    4.1.0 and 4.2.0 simulate differently), so a run says where each part was made."""
-    place = (describe_machine(), mjcov.__version__, mujoco.__version__, str(torch.__version__),
-             device, obs_matmul)
+    auto is bfloat16 where the CPU has AMX) with the same mujoco and torch (mjcov.machine),
+    so a run says where each part was made."""
+    versions = tuple(v for _, v in library_versions())
+    place = (describe_machine(), mjcov.__version__, *versions, device, obs_matmul)
     return {"from_step": step, **dict(zip(PLACE, place, strict=True)), "changed": changed}
 
 

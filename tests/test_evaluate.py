@@ -94,6 +94,7 @@ def test_results_table_layout():
     assert "| random | sensed |" in md and "Total length (m)" in md and "2 maps" in md
     assert "Lower bound" in md
     assert f"Measured on: {recs[0]['machine']}." in md and "CPUs" in recs[0]["machine"]
+    assert f"With: {recs[0]['libraries']}." in md and "mujoco " in recs[0]["libraries"]
     assert "Stopped (steps) |" in md
 
 

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mjcov.machine import cpu_model, describe_machine, usable_cpus
+import mujoco
+import torch
+
+from mjcov.machine import (cpu_model, describe_libraries, describe_machine, library_versions,
+                           usable_cpus)
 from mjcov.report import machines
 
 CPUINFO = """processor\t: 0
@@ -36,3 +40,17 @@ def test_results_say_which_machines_ran_them() -> None:
     assert machines([a, a]) == "AMD EPYC, 2 CPUs"
     assert machines([b, a, a, {}]) == ("AMD EPYC, 2 CPUs (2 episodes); "
                                       "Intel Xeon, 2 CPUs (1 episode); unrecorded (1 episode)")
+
+
+def test_the_library_versions_are_the_imported_ones() -> None:
+    """What a record says it ran with is what this process runs with."""
+    assert dict(library_versions()) == {"mujoco": mujoco.__version__,
+                                        "torch": str(torch.__version__)}
+    assert describe_libraries() == f"mujoco {mujoco.__version__}, torch {torch.__version__}"
+
+
+def test_results_say_which_library_versions_ran_them() -> None:
+    a, b = {"libraries": "mujoco 4.1.0, torch 2.13.0"}, {"libraries": "mujoco 4.2.0, torch 2.13.0"}
+    assert machines([a, b, b], "libraries") == ("mujoco 4.2.0, torch 2.13.0 (2 episodes); "
+                                                "mujoco 4.1.0, torch 2.13.0 (1 episode)")
+    assert machines([{"machine": "AMD EPYC, 2 CPUs"}], "libraries") == "unrecorded"
