@@ -6,8 +6,8 @@
 #     scripts/train_reference.sh --compass --compass-route --stall-clock 100 --no-progress
 # The shipped run is that command at commit e92c48f with mujoco 4.2.0 (pip's choice then;
 # pyproject.toml now pins 4.1.0, with which every shipped policy is evaluated), so with
-# 4.1.0 the command trains a policy of the same kind, not the same one; with mujoco==4.2.0
-# installed over the pin, the same run. Wall time on 2 shared vCPUs (AMD EPYC, float32):
+# 4.1.0 the command trains a policy of the same kind, not the same one (with mujoco==4.2.0
+# installed over the pin it should give the same run on this CPU: not checked). Wall time on 2 shared vCPUs (AMD EPYC, float32):
 # 82 min, its control run beside it (and for 20 min a test-suite run). Picked as the best
 # of its checkpoints on the 20 validation maps (seeds 2000-2019): 83.9% at 700k, against
 # 83.1% for the policy it replaced; on the 50 test maps 85.4% against 80.2%.
