@@ -19,8 +19,8 @@ INVOCATION_ONLY = ("resume", "change_task")
 """TrainConfig fields that describe one invocation: a resume takes every other option it
 is not given from the checkpoint's saved config, never these."""
 
-LEARNING_OPTIONS = ("learning_starts", "utd_ratio", "buffer_size", "eval_every",
-                    "eval_episodes", "eval_max_steps")
+LEARNING_OPTIONS = ("learning_starts", "utd_ratio", "buffer_size", "train_grid_sizes",
+                    "eval_every", "eval_episodes", "eval_max_steps")
 """TrainConfig fields that shape what a run learns or how it is evaluated: a resume that
 changes one records it in the run's history. The others name files, count steps or
 describe one invocation; the seed does nothing on resume (the RNG states are restored)."""
@@ -48,6 +48,10 @@ class TrainConfig:
     utd_ratio: float = 1.0
     """Gradient updates per env step after learning_starts (the update-to-data ratio; 1 is
     Fujimoto's; 0.25: one update every 4 env steps, ~4x the env steps per second on CPU)."""
+    train_grid_sizes: tuple[int, ...] = ()
+    """Grid sizes of the training maps, one per episode chosen by its seed (repeat a size to
+    weight it: 40 40 100), for a curriculum over map size; empty, the default: the env's
+    --grid-size only. Evaluation and the saved policy keep --grid-size. MjCoverage-v0 only."""
     eval_every: int = 10_000
     """Evaluate (and write latest.pt, metrics.csv, curves.png) every this many env steps."""
     eval_episodes: int = 5
@@ -91,6 +95,11 @@ class TrainConfig:
         if self.eval_max_steps is not None:
             check_range("eval_max_steps", self.eval_max_steps, 1, 10**9, integer=True)
         check_range("buffer_size", self.buffer_size, 1, 10**12, integer=True)
+        object.__setattr__(self, "train_grid_sizes", tuple(self.train_grid_sizes))
+        for g in self.train_grid_sizes:
+            check_range("train_grid_sizes", g, 8, 500, integer=True)
+        if self.train_grid_sizes and self.env_id != mjcov.ENV_ID:
+            raise ValueError(f"train_grid_sizes needs env_id={mjcov.ENV_ID!r} (got {self.env_id!r})")
         check_range("num_threads", self.num_threads, 0, 1024, integer=True)
         if self.change_task and not self.resume:
             raise ValueError("change_task=True needs resume=CHECKPOINT (a run to continue)")
@@ -117,8 +126,16 @@ class TrainResult:
 
 
 def option_changes(saved: dict[str, Any], cfg: TrainConfig) -> dict[str, list[Any]]:
-    """The LEARNING_OPTIONS that ``cfg`` changes from a checkpoint's saved train config
-    (those it recorded): name -> [old, new]."""
-    current = dataclasses.asdict(cfg)
-    return {k: [saved[k], current[k]] for k in LEARNING_OPTIONS
-            if k in saved and saved[k] != current[k]}
+    """The LEARNING_OPTIONS that ``cfg`` changes from a checkpoint's saved train config:
+    name -> [old, new]. An option added since that config was written ran at its default
+    there; a checkpoint without one records nothing."""
+    if not saved:
+        return {}
+    current = {k: _plain(v) for k, v in dataclasses.asdict(cfg).items()}
+    before = {k: _plain(v) for k, v in (dataclasses.asdict(TrainConfig()) | saved).items()}
+    return {k: [before[k], current[k]] for k in LEARNING_OPTIONS if before[k] != current[k]}
+
+
+def _plain(value: Any) -> Any:
+    """Tuples as lists, as a JSON round trip gives them, so that the two compare equal."""
+    return list(value) if isinstance(value, tuple) else value

@@ -1,0 +1,73 @@
+"""Training maps of several grid sizes: a curriculum over map size (issue 6).
+
+The policy's observation does not grow with the arena (egocentric crops, a compass, a
+clock), so one policy can train on maps of several sizes at once. Each size has its own
+MjCoverage-v0 env; every reset picks one of them by its seed, so the training-map seeds
+still decide the whole map. Evaluation and the saved policy keep the env's own grid size.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from mjcov.config import EnvConfig
+
+
+def with_grid_size(env_cfg: EnvConfig, grid_size: int) -> EnvConfig:
+    """``env_cfg`` on maps of ``grid_size`` cells a side (obstacles scale with the area)."""
+    return dataclasses.replace(env_cfg, world=dataclasses.replace(env_cfg.world,
+                                                                  grid_size=grid_size))
+
+
+class GridSizeMix(gym.Env):
+    """Envs that differ in grid size only, behind one Gymnasium interface.
+
+    ``reset(seed=s)`` continues in ``envs[s % len(envs)]`` (without a seed: one drawn from
+    this env's ``np_random``); ``step`` goes to the env last reset. Repeat an env to weight
+    its size. All of them must share the observation and action spaces' shapes.
+    """
+
+    def __init__(self, envs: Sequence[gym.Env]) -> None:
+        if not envs:
+            raise ValueError("GridSizeMix needs at least one env")
+        first = envs[0]
+        for env in envs[1:]:
+            for space in ("observation_space", "action_space"):
+                a, b = getattr(first, space), getattr(env, space)
+                if a.shape != b.shape or a.dtype != b.dtype:
+                    raise ValueError(f"GridSizeMix: the envs' {space}s differ ({a} and {b}); "
+                                     "only the grid size may differ")
+        self.envs = list(envs)
+        self.observation_space, self.action_space = first.observation_space, first.action_space
+        self.metadata = first.metadata
+        self.current = first
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        index = seed % len(self.envs) if seed is not None else int(
+            self.np_random.integers(len(self.envs)))
+        self.current = self.envs[index]
+        return self.current.reset(seed=seed, options=options)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        return self.current.step(action)
+
+    def close(self) -> None:
+        for env in {id(e): e for e in self.envs}.values():  # a repeated env once
+            env.close()
+
+
+def make_mixed_env(make: Any, env_cfg: EnvConfig, grid_sizes: Sequence[int]) -> gym.Env:
+    """A GridSizeMix of ``make(cfg)`` for ``env_cfg`` at each of ``grid_sizes`` (one env
+    per distinct size, repeats kept as weights)."""
+    built: dict[int, gym.Env] = {}
+    for g in grid_sizes:
+        if g not in built:
+            built[g] = make(with_grid_size(env_cfg, g))
+    return GridSizeMix([built[g] for g in grid_sizes])
