@@ -37,7 +37,8 @@ class TrainConfig:
     """Env steps to train for (counted across resumes)."""
     seed: int = 0
     """Seed of the networks' init, exploration, replay sampling and training-map seeds (a
-    resume restores the run's RNG states; mjcov-train refuses a different seed there)."""
+    resume restores the run's RNG states and keeps its seed; mjcov-train refuses a
+    different one there)."""
     out: str | None = field(default=None, metadata={"metavar": "DIR"})
     """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder, from
     its latest.pt only)."""

@@ -267,6 +267,11 @@ class Trainer:
             checkpoint.load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
             for group in opt.param_groups:
                 group["lr"] = lr
+        seed = ckpt.get("train_config", {}).get("seed", self.cfg.seed)
+        if seed != self.cfg.seed:  # the restored RNG states are seed's, whatever cfg says
+            self.log(f"seed={self.cfg.seed} does nothing on resume: the run continues with "
+                     f"the RNG states of its seed, {seed}")
+            self.cfg = dataclasses.replace(self.cfg, seed=seed)
         c = ckpt["counters"]
         self.step, self.updates, self.episodes = c["step"], c["updates"], c["episodes"]
         self.elapsed, self.best = c["elapsed"], ckpt.get("best")

@@ -211,3 +211,19 @@ def test_new_evaluation_settings_on_resume_start_best_afresh(tmp_path: Path) -> 
           log=lines.append)
     assert checkpoint.load(tmp_path / LATEST)["best"]["step"] == 300
     assert "the training options changed on resume: eval_episodes 1 -> 2" in lines
+
+
+def test_a_resume_through_the_api_keeps_the_runs_seed(tmp_path: Path) -> None:
+    """The CLI refuses a --seed that differs on resume; the Python API says it does nothing
+    and records the seed the run really continues with."""
+    train(_small_run(tmp_path, 100, seed=2), SMALL, EnvConfig(), env_fn=PointGoal,
+          log=lambda s: None)
+    said: list[str] = []
+    trainer = Trainer(_resuming(tmp_path, 200), SMALL, EnvConfig(), env_fn=PointGoal,
+                      log=said.append)  # seed 0, the default
+    assert "seed=0 does nothing on resume: the run continues with the RNG states of its seed, 2" \
+        in said
+    assert trainer.cfg.seed == 2
+    trainer.run()
+    assert json.loads((tmp_path / "config.json").read_text())["train"]["seed"] == 2
+    assert checkpoint.load(tmp_path / LATEST)["train_config"]["seed"] == 2
