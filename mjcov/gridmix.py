@@ -9,13 +9,14 @@ still decide the whole map. Evaluation and the saved policy keep the env's own g
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from mjcov.config import EnvConfig
+from mjcov.trainutil import make_env
 
 
 def with_grid_size(env_cfg: EnvConfig, grid_size: int) -> EnvConfig:
@@ -71,3 +72,15 @@ def make_mixed_env(make: Any, env_cfg: EnvConfig, grid_sizes: Sequence[int]) -> 
         if g not in built:
             built[g] = make(with_grid_size(env_cfg, g))
     return GridSizeMix([built[g] for g in grid_sizes])
+
+
+def train_and_eval_envs(env_id: str, env_cfg: EnvConfig, grid_sizes: Sequence[int],
+                        env_fn: Callable[[], gym.Env] | None = None) -> tuple[gym.Env, gym.Env]:
+    """A training run's two envs: for training, ``env_fn()`` or, with ``grid_sizes``, their
+    mix; for evaluation, ``env_fn()`` (default: ``env_id`` with ``env_cfg``, at its size)."""
+    if env_fn is not None and grid_sizes:
+        raise ValueError("train_grid_sizes builds its own envs: give it no env_fn")
+    env_fn = env_fn or (lambda: make_env(env_id, env_cfg))
+    if grid_sizes:
+        return make_mixed_env(lambda c: make_env(env_id, c), env_cfg, grid_sizes), env_fn()
+    return env_fn(), env_fn()

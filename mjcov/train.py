@@ -23,13 +23,13 @@ import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
 from mjcov.config import POLICY_ARGS, EnvConfig
-from mjcov.gridmix import make_mixed_env
+from mjcov.gridmix import train_and_eval_envs
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult, option_changes
 from mjcov.runlog import BEST, LATEST
 from mjcov.trainutil import (PLACE, ActionScaler, Evaluator, StopOnSignal, ThreadTuner,
-                             describe, describe_changes, extend_history, layout_of, make_env,
+                             describe, describe_changes, extend_history, layout_of,
                              progress_bar, rank, resolve_device, resolve_threads, rng_states,
                              segment, set_rng_states, setting_changes)
 
@@ -56,12 +56,8 @@ class Trainer:
             torch.set_num_threads(resolve_threads(cfg.num_threads))
         else:
             self.tuner = ThreadTuner(resolve_threads(0))
-        if env_fn is not None and cfg.train_grid_sizes:
-            raise ValueError("train_grid_sizes builds its own envs: give it no env_fn")
-        env_fn = env_fn or (lambda: make_env(cfg.env_id, env_cfg))
-        self.env = (make_mixed_env(lambda c: make_env(cfg.env_id, c), env_cfg,
-                                   cfg.train_grid_sizes) if cfg.train_grid_sizes else env_fn())
-        eval_env = env_fn()  # evaluation stays at env_cfg's grid size
+        self.env, eval_env = train_and_eval_envs(cfg.env_id, env_cfg, cfg.train_grid_sizes,
+                                                 env_fn)
         self.scaler = ActionScaler(self.env.action_space)
         self.obs_dim, self.act_dim = int(np.prod(self.env.observation_space.shape)), self.scaler.dim
         self.evaluator = Evaluator(eval_env, self.scaler, cfg.eval_episodes, cfg.eval_max_steps)
