@@ -76,6 +76,10 @@
 # nineteenth: --train-grid-sizes 40 40 100 with --resume from the shipped run at 700k).
 # Further arguments go to mjcov-train after these (a later flag wins), e.g.
 #   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
+# The body is one { ...; exit; } block: bash reads all of it before it runs any, so an
+# edit to this file while a run is going does not change what that run does (bash reads
+# a plain script as it goes; an edit during a run once ended one in a syntax error).
+{
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ALGO=${ALGO:-td3}
@@ -136,3 +140,5 @@ done
 if [ "$EXPORT" = 1 ]; then  # only when asked: ablations must not replace the shipped file
   python scripts/export_policy.py "$OUT/checkpoints/step-$PICK.pt" assets/checkpoints/td3_grid40.pt
 fi
+exit
+}

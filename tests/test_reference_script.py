@@ -89,3 +89,25 @@ def test_a_segment_killed_before_its_first_save_ends_the_script_with_its_status(
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 137 and len(lines) == 1, r.stderr
     assert "stopped (status 137) before it saved" in lines[0] and "Traceback" not in r.stderr
+
+
+def test_an_edit_to_the_script_while_it_runs_does_not_change_the_run(tmp_path: Path) -> None:
+    """bash reads a plain script as it goes; this one's body is read whole before it runs,
+    so rewriting the file in place (as an editor does) mid-run changes nothing."""
+    assert run(tmp_path / "run", *TINY, STEPS="100", MAPS="4").returncode == 0
+    copy = tmp_path / "repo" / "scripts" / "train_reference.sh"
+    copy.parent.mkdir(parents=True)
+    copy.write_text(SCRIPT.read_text())
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "mjcov-train").write_text(  # the run is done already; lengthen the comments
+        f"#!/bin/sh\nsed 's/^#/# a longer comment line here:/' '{copy}' > '{tmp_path}/edited'\n"
+        f"cat '{tmp_path}/edited' > '{copy}'\n")  # in place: the same file, as bash has it
+    (fake / "mjcov-train").chmod(0o755)
+    base = {k: v for k, v in os.environ.items() if k not in SETTINGS}
+    path = os.pathsep.join([str(fake), str(Path(sys.executable).parent), os.environ["PATH"]])
+    r = subprocess.run(["bash", str(copy), *TINY], capture_output=True, text=True, timeout=60,
+                       env=base | {"OUT": str(tmp_path / "run"), "STEPS": "100", "MAPS": "4",
+                                   "PATH": path})
+    assert "# a longer comment line here:" in copy.read_text()  # the edit happened
+    assert r.returncode == 0 and r.stderr == "", r.stderr
