@@ -73,7 +73,9 @@
 # thirteenth: --compass --compass-route with MAPS=6, STEPS=700000; fourteenth: --change-task
 # --beta 0 and --change-task --stop-penalty 0.1 with --resume from the route runs at 900k;
 # sixteenth: --compass --compass-route --stall-clock 100 with MAPS=6, STEPS=700000;
-# nineteenth: --train-grid-sizes 40 40 100 with --resume from the shipped run at 700k).
+# nineteenth: --train-grid-sizes 40 40 100 with --resume from the shipped run at 700k;
+# --compass --compass-route --stall-clock 100 with SEED=1 MAPS=6, and that with
+# --n-step 3 (STEPS=700000) or --collision-onset-penalty 3.0 (STEPS=300000, resumed to 500k)).
 # Further arguments go to mjcov-train after these (a later flag wins), e.g.
 #   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
 # The body is one { ...; exit; } block: bash reads all of it before it runs any, so an
