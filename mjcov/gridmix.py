@@ -64,13 +64,10 @@ class GridSizeMix(gym.Env):
             env.close()
 
 
-def make_mixed_env(make: Any, env_cfg: EnvConfig, grid_sizes: Sequence[int]) -> gym.Env:
-    """A GridSizeMix of ``make(cfg)`` for ``env_cfg`` at each of ``grid_sizes`` (one env
-    per distinct size, repeats kept as weights)."""
-    built: dict[int, gym.Env] = {}
-    for g in grid_sizes:
-        if g not in built:
-            built[g] = make(with_grid_size(env_cfg, g))
+def make_mixed_env(env_id: str, env_cfg: EnvConfig, grid_sizes: Sequence[int]) -> GridSizeMix:
+    """A GridSizeMix of ``env_id`` with ``env_cfg`` at each of ``grid_sizes`` (one env per
+    distinct size, repeats kept as weights)."""
+    built = {g: make_env(env_id, with_grid_size(env_cfg, g)) for g in dict.fromkeys(grid_sizes)}
     return GridSizeMix([built[g] for g in grid_sizes])
 
 
@@ -81,6 +78,5 @@ def train_and_eval_envs(env_id: str, env_cfg: EnvConfig, grid_sizes: Sequence[in
     if env_fn is not None and grid_sizes:
         raise ValueError("train_grid_sizes builds its own envs: give it no env_fn")
     env_fn = env_fn or (lambda: make_env(env_id, env_cfg))
-    if grid_sizes:
-        return make_mixed_env(lambda c: make_env(env_id, c), env_cfg, grid_sizes), env_fn()
-    return env_fn(), env_fn()
+    train_env = make_mixed_env(env_id, env_cfg, grid_sizes) if grid_sizes else env_fn()
+    return train_env, env_fn()

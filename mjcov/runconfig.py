@@ -6,10 +6,9 @@ machinery. ``mjcov.train`` re-exports both.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 import mjcov
 from mjcov.config import check_range
@@ -125,18 +124,3 @@ class TrainResult:
     learn_cpu_seconds: float = 0.0
     """CPU time of this process over those steps (all its threads)."""
 
-
-def option_changes(saved: dict[str, Any], cfg: TrainConfig) -> dict[str, list[Any]]:
-    """The LEARNING_OPTIONS that ``cfg`` changes from a checkpoint's saved train config:
-    name -> [old, new]. An option added since that config was written ran at its default
-    there; a checkpoint without one records nothing."""
-    if not saved:
-        return {}
-    current = {k: _plain(v) for k, v in dataclasses.asdict(cfg).items()}
-    before = {k: _plain(v) for k, v in (dataclasses.asdict(TrainConfig()) | saved).items()}
-    return {k: [before[k], current[k]] for k in LEARNING_OPTIONS if before[k] != current[k]}
-
-
-def _plain(value: Any) -> Any:
-    """Tuples as lists, as a JSON round trip gives them, so that the two compare equal."""
-    return list(value) if isinstance(value, tuple) else value

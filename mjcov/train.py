@@ -26,10 +26,10 @@ from mjcov.config import POLICY_ARGS, EnvConfig
 from mjcov.gridmix import train_and_eval_envs
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
-from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult, option_changes
+from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult
 from mjcov.runlog import BEST, LATEST
 from mjcov.trainutil import (PLACE, ActionScaler, Evaluator, StopOnSignal, ThreadTuner,
-                             describe, describe_changes, extend_history, layout_of,
+                             describe, describe_changes, extend_history, layout_of, option_changes,
                              progress_bar, rank, resolve_device, resolve_threads, rng_states,
                              segment, set_rng_states, setting_changes)
 

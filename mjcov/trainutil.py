@@ -20,7 +20,7 @@ import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.config import EnvConfig
 from mjcov.machine import LIBRARIES, describe_machine, library_versions, usable_cpus
-from mjcov.runconfig import INVOCATION_ONLY
+from mjcov.runconfig import INVOCATION_ONLY, LEARNING_OPTIONS, TrainConfig
 
 EVAL_SEED_BASE = 10_000
 """Evaluation episode i resets with seed EVAL_SEED_BASE + i (training never uses these)."""
@@ -214,6 +214,17 @@ def setting_changes(saved: dict[str, Any], current: dict[str, Any]) -> dict[str,
     """The settings that differ between a checkpoint and this run: name -> [old, new]."""
     return {k: [checkpoint.plain(saved.get(k)), checkpoint.plain(current.get(k))]
             for k in checkpoint.differences(saved, current)}
+
+
+def option_changes(saved: dict[str, Any], cfg: TrainConfig) -> dict[str, list[Any]]:
+    """The runconfig.LEARNING_OPTIONS that ``cfg`` changes from a checkpoint's saved train
+    config: name -> [old, new]. An option added since that config was written ran at its
+    default there; a checkpoint without a train config records nothing."""
+    if not saved:
+        return {}
+    before, current = dataclasses.asdict(TrainConfig()) | saved, dataclasses.asdict(cfg)
+    return setting_changes({k: before[k] for k in LEARNING_OPTIONS},
+                           {k: current[k] for k in LEARNING_OPTIONS})
 
 
 def describe_changes(changes: dict[str, list[Any]]) -> str:

@@ -10,8 +10,9 @@ import pytest
 
 from mjcov.config import EnvConfig
 from mjcov.gridmix import GridSizeMix, make_mixed_env, with_grid_size
-from mjcov.runconfig import TrainConfig, option_changes
+from mjcov.runconfig import TrainConfig
 from mjcov.train import Trainer
+from mjcov.trainutil import option_changes
 from toy_envs import QUIET, SMALL
 
 SMALL_ENV = EnvConfig.from_kwargs(grid_size=16, map_size=4, map_scales=[1, 2],
@@ -33,7 +34,7 @@ def test_with_grid_size_changes_the_size_only() -> None:
 
 
 def test_each_reset_gives_the_episode_of_the_env_its_seed_picks() -> None:
-    mix = make_mixed_env(make, SMALL_ENV, [16, 24, 24])
+    mix = make_mixed_env("MjCoverage-v0", SMALL_ENV, [16, 24, 24])
     assert [grid_of(e) for e in mix.envs] == [16, 24, 24]
     assert mix.envs[1] is mix.envs[2]  # one env per size; a repeat weights it
     plain = {g: make(with_grid_size(SMALL_ENV, g)) for g in (16, 24)}
