@@ -28,10 +28,11 @@ from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult
 from mjcov.runlog import BEST, LATEST
-from mjcov.trainutil import (PLACE, ActionScaler, Evaluator, StopOnSignal, ThreadTuner,
-                             describe, describe_changes, extend_history, layout_of, option_changes,
-                             progress_bar, rank, resolve_device, resolve_threads, rng_states,
-                             segment, set_rng_states, setting_changes)
+from mjcov.resume import (PLACE, describe_changes, extend_history, learner_changes,
+                          option_changes, segment, setting_changes)
+from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
+                             layout_of, progress_bar, rank, resolve_device, resolve_threads,
+                             rng_states, set_rng_states)
 
 REPLAY_FILE = "replay.npz"
 """The replay buffer, saved beside latest.pt at exit when save_replay is on."""
@@ -285,11 +286,7 @@ class Trainer:
         if task:
             self.best = None
             self.log(f"the task changed on resume: {describe_changes(task)}")
-        # TD3Config fields added since the checkpoint was written ran at their defaults
-        # there; fields removed since are gone
-        current = dataclasses.asdict(self.td3)
-        saved = {k: v for k, v in ckpt["td3_config"].items() if k in current}
-        learner = setting_changes(dataclasses.asdict(TD3Config()) | saved, current)
+        learner = learner_changes(ckpt["td3_config"], self.td3)
         if learner:
             self.log(f"the learner's settings changed on resume: {describe_changes(learner)}")
         options = option_changes(ckpt.get("train_config", {}), self.cfg)

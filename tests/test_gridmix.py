@@ -12,7 +12,7 @@ from mjcov.config import EnvConfig
 from mjcov.gridmix import GridSizeMix, make_mixed_env, with_grid_size
 from mjcov.runconfig import TrainConfig
 from mjcov.train import Trainer
-from mjcov.trainutil import option_changes
+from mjcov.resume import option_changes
 from toy_envs import QUIET, SMALL
 
 SMALL_ENV = EnvConfig.from_kwargs(grid_size=16, map_size=4, map_scales=[1, 2],

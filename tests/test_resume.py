@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 import torch
 
-from mjcov import checkpoint, trainutil
+from mjcov import checkpoint, resume as resuming
 from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
 from mjcov.machine import describe_machine
+from mjcov.resume import describe_changes, extend_history, setting_changes, unrecorded_segment
 from mjcov.train import LATEST, TrainConfig, Trainer, train
 from toy_envs import QUIET, SMALL, PointGoal
 
@@ -113,7 +114,7 @@ def test_a_resumed_run_records_where_and_with_what_each_part_trained(
     assert (first["device"], first["obs_matmul_dtype"]) == ("cpu", "torch.float32")
     assert (first["mujoco_version"], first["torch_version"]) == (mujoco.__version__,
                                                                  str(torch.__version__))
-    monkeypatch.setattr(trainutil, "describe_machine", lambda: "another CPU")
+    monkeypatch.setattr(resuming, "describe_machine", lambda: "another CPU")
     lines: list[str] = []
     train(cfg(200, change_task=True), g995, EnvConfig(time_limit_factor=2.0),
           env_fn=PointGoal, log=lines.append)
@@ -133,7 +134,7 @@ def test_a_resumed_run_records_where_and_with_what_each_part_trained(
     train(cfg(400, utd_ratio=0.5), g995, EnvConfig(time_limit_factor=2.0), env_fn=PointGoal,
           log=lambda s: None)
     old = checkpoint.load(tmp_path / LATEST)["history"]
-    assert old[0] == trainutil.unrecorded_segment() and len(old) == 2
+    assert old[0] == unrecorded_segment() and len(old) == 2
     assert old[0].keys() == old[1].keys() and (old[1]["from_step"], old[1]["changed"]) == (
         300, {})
     ck = checkpoint.load(tmp_path / LATEST)  # a field removed since, one added since
@@ -153,22 +154,22 @@ def test_history_of_resumes_that_trained_no_steps() -> None:
     def part(step: int, changed: dict) -> dict:
         return {"from_step": step, "machine": "m", "changed": changed}
     history = [part(0, {}), part(100, {"gamma": [0.99, 0.995]})]
-    assert trainutil.extend_history(history, part(200, {"tau": [0.005, 0.01]})) == [
+    assert extend_history(history, part(200, {"tau": [0.005, 0.01]})) == [
         *history, part(200, {"tau": [0.005, 0.01]})]
-    assert trainutil.extend_history(history, part(100, {"tau": [0.005, 0.01]})) == [
+    assert extend_history(history, part(100, {"tau": [0.005, 0.01]})) == [
         part(0, {}), part(100, {"gamma": [0.99, 0.995], "tau": [0.005, 0.01]})]
-    assert trainutil.extend_history(history, part(100, {"gamma": [0.995, 0.99]})) == [
+    assert extend_history(history, part(100, {"gamma": [0.995, 0.99]})) == [
         part(0, {}), part(100, {})]
-    assert trainutil.extend_history(history, part(100, {"gamma": [0.995, 0.9]})) == [
+    assert extend_history(history, part(100, {"gamma": [0.995, 0.9]})) == [
         part(0, {}), part(100, {"gamma": [0.99, 0.9]})]
-    assert trainutil.extend_history(None, part(50, {})) == [
-        trainutil.unrecorded_segment(), part(50, {})]
+    assert extend_history(None, part(50, {})) == [
+        unrecorded_segment(), part(50, {})]
 
 
 def test_setting_changes_compare_tuples_and_lists_alike() -> None:
-    assert trainutil.setting_changes({"a": (1, 2), "b": 1}, {"a": [1, 2], "b": 2, "c": 3}) == {
+    assert setting_changes({"a": (1, 2), "b": 1}, {"a": [1, 2], "b": 2, "c": 3}) == {
         "b": [1, 2], "c": [None, 3]}
-    assert trainutil.describe_changes({"b": [1, 2]}) == "b 1 -> 2"
+    assert describe_changes({"b": [1, 2]}) == "b 1 -> 2"
 
 
 def test_only_latest_resumes_in_place_and_a_policy_only_checkpoint_not_at_all(

@@ -52,7 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from mjcov.checkpoint import CheckpointError
     from mjcov.config import EnvConfig
     from mjcov.train import TrainConfig, Trainer
-    from mjcov.trainutil import resume_configs
+    from mjcov.resume import resume_configs
 
     try:  # bad settings and checkpoints surface here, before training starts
         cfg, td3, env_cfg = (build_config(c, args) for c in (TrainConfig, TD3Config, EnvConfig))
