@@ -15,7 +15,8 @@ from mjcov import checkpoint, resume as resuming
 from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
 from mjcov.machine import describe_machine
-from mjcov.resume import describe_changes, extend_history, setting_changes, unrecorded_segment
+from mjcov.resume import (describe_changes, extend_history, learner_changes, setting_changes,
+                          unrecorded_segment)
 from mjcov.train import LATEST, TrainConfig, Trainer, train
 from toy_envs import QUIET, SMALL, PointGoal
 
@@ -170,6 +171,17 @@ def test_setting_changes_compare_tuples_and_lists_alike() -> None:
     assert setting_changes({"a": (1, 2), "b": 1}, {"a": [1, 2], "b": 2, "c": 3}) == {
         "b": [1, 2], "c": [None, 3]}
     assert describe_changes({"b": [1, 2]}) == "b 1 -> 2"
+
+
+def test_learner_changes_read_a_missing_field_at_its_default_and_drop_a_removed_one() -> None:
+    """A TD3Config field the checkpoint lacks (added since) ran at its default there; a
+    saved field TD3Config no longer has is no change."""
+    saved = {k: v for k, v in dataclasses.asdict(TD3Config()).items() if k != "noise_clip"}
+    saved |= {"gamma": 0.995, "retired_option": 7}
+    assert learner_changes(saved, TD3Config(tau=0.01)) == {
+        "gamma": [0.995, 0.99], "tau": [0.005, 0.01]}
+    assert learner_changes(saved, TD3Config(gamma=0.995, noise_clip=0.3)) == {
+        "noise_clip": [0.5, 0.3]}
 
 
 def test_only_latest_resumes_in_place_and_a_policy_only_checkpoint_not_at_all(
