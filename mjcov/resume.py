@@ -89,6 +89,24 @@ def extend_history(history: list[dict[str, Any]] | None,
     return [*earlier, part]
 
 
+SCHEDULE_OPTIONS = ("utd_ratio", "learning_starts")
+"""The training options that set the update schedule (Trainer._updates_due)."""
+
+
+def resumed_schedule(ckpt: dict[str, Any], changed: dict[str, Any], learning_starts: int,
+                     missing: int) -> tuple[tuple[int, int], bool]:
+    """The update schedule (origin, base) a resumed run goes on with, and whether it starts
+    afresh. The saved one, unless the resume changes SCHEDULE_OPTIONS or the replay buffer
+    holds ``missing`` fewer transitions than learning needs: then a fresh one from where
+    learning resumes, so the new settings apply from there on (not to the steps already
+    trained) and a refilled buffer is not hit with the updates owed to the old one."""
+    counters = ckpt["counters"]
+    if not (set(SCHEDULE_OPTIONS) & set(changed) or missing):
+        starts = ckpt.get("train_config", {}).get("learning_starts", learning_starts)
+        return tuple(counters.get("schedule", (max(starts, 1), 0))), False
+    return (max(learning_starts, counters["step"] + missing, 1), counters["updates"]), True
+
+
 def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
                    explicit: set[str]) -> tuple[Any, Any, EnvConfig]:
     """For --resume: every option not in ``explicit`` (given on the command line) is

@@ -47,7 +47,8 @@ class TrainConfig:
     """Env steps of uniformly random actions before the first update (Fujimoto's 25k)."""
     utd_ratio: float = 1.0
     """Gradient updates per env step after learning_starts (the update-to-data ratio; 1 is
-    Fujimoto's; 0.25: one update every 4 env steps, ~4x the env steps per second on CPU)."""
+    Fujimoto's; 0.25: one update every 4 env steps, ~4x the env steps per second on CPU).
+    Changed on resume (as learning_starts), it applies from the resume on."""
     train_grid_sizes: tuple[int, ...] = ()
     """Grid sizes of the training maps, one per episode chosen by its seed (repeat a size to
     weight it: 40 40 100), for a curriculum over map size; empty, the default: the env's

@@ -29,7 +29,7 @@ from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_byt
 from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult
 from mjcov.runlog import BEST, LATEST
 from mjcov.resume import (PLACE, describe_changes, extend_history, learner_changes,
-                          option_changes, segment, setting_changes)
+                          option_changes, resumed_schedule, segment, setting_changes)
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
                              layout_of, progress_bar, rank, resolve_device, resolve_threads,
                              rng_states, set_rng_states)
@@ -81,6 +81,8 @@ class Trainer:
         self.opts = make_optimisers(self.nets, td3)
         self.dtype = obs_dtype(td3, self.device, self.obs_dim)
         self.step = self.updates = self.episodes = 0
+        # updates owed at step s: base + int((s - origin) * utd_ratio) + 1 from origin on
+        self.schedule = (max(cfg.learning_starts, 1), 0)  # (origin, base)
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls
         self._since: float | None = None  # perf_counter() at the start of the current one
         self.losses: dict[str, torch.Tensor] = {}
@@ -166,9 +168,9 @@ class Trainer:
 
     def _updates_due(self) -> int:
         """Updates owed by now: utd_ratio per env step since learning started (at least one
-        at the first learning step), so that a resumed run keeps the same schedule."""
-        since = self.step - max(self.cfg.learning_starts, 1)
-        return int(since * self.cfg.utd_ratio) + 1
+        at the first learning step); the schedule is saved, so a resumed run keeps it."""
+        origin, base = self.schedule
+        return base + int((self.step - origin) * self.cfg.utd_ratio) + 1
 
     def _collect(self, obs: np.ndarray) -> np.ndarray:
         """One env step: random before learning_starts, then the actor explored around."""
@@ -242,7 +244,7 @@ class Trainer:
             "networks": {n: getattr(self.nets, n).state_dict() for n in checkpoint.NETWORKS},
             "optimisers": {n: getattr(self.opts, n).state_dict() for n in checkpoint.OPTIMISERS},
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
-                         "elapsed": self._clock()},
+                         "elapsed": self._clock(), "schedule": list(self.schedule)},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
             "best": self.best, "replay_file": replay_file, "history": self.history})
 
@@ -276,6 +278,13 @@ class Trainer:
         set_rng_states(ckpt["rng"], self.rng, self.seed_rng, self.device)
         replay = checkpoint.restore_replay(ckpt, path, self.replay, self.step)
         self.log(f"resumed from {path} at step {self.step}; replay buffer {replay}")
+        ls = self.cfg.learning_starts
+        missing = max(min(ls, self.replay.capacity) - len(self.replay), 0)
+        self.schedule, restarted = resumed_schedule(ckpt, self.history[-1]["changed"], ls,
+                                                    missing)
+        if restarted:
+            self.log(f"the update schedule restarts at step {self.schedule[0]}: "
+                     f"{self.cfg.utd_ratio} updates per env step from there on")
         return self.step
 
     def _note_changes(self, ckpt: dict[str, Any]) -> None:
@@ -283,16 +292,13 @@ class Trainer:
         new evaluation settings get a fresh best.pt, since best.pt ranks evaluations of
         one kind only."""
         task = setting_changes(ckpt["env_kwargs"], self.env_kwargs)
-        if task:
-            self.best = None
-            self.log(f"the task changed on resume: {describe_changes(task)}")
         learner = learner_changes(ckpt["td3_config"], self.td3)
-        if learner:
-            self.log(f"the learner's settings changed on resume: {describe_changes(learner)}")
         options = option_changes(ckpt.get("train_config", {}), self.cfg)
-        if options:
-            self.log(f"the training options changed on resume: {describe_changes(options)}")
-        if set(options) & set(EVAL_OPTIONS):
+        for what, changes in (("task", task), ("learner's settings", learner),
+                              ("training options", options)):
+            if changes:
+                self.log(f"the {what} changed on resume: {describe_changes(changes)}")
+        if task or set(options) & set(EVAL_OPTIONS):
             self.best = None
         self.history = extend_history(ckpt.get("history"),
                                       self._segment(task | learner | options))

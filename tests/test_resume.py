@@ -15,8 +15,8 @@ from mjcov import checkpoint, resume as resuming
 from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
 from mjcov.machine import describe_machine
-from mjcov.resume import (describe_changes, extend_history, learner_changes, setting_changes,
-                          unrecorded_segment)
+from mjcov.resume import (describe_changes, extend_history, learner_changes, resumed_schedule,
+                          setting_changes, unrecorded_segment)
 from mjcov.train import LATEST, TrainConfig, Trainer, train
 from toy_envs import QUIET, SMALL, PointGoal
 
@@ -240,3 +240,42 @@ def test_a_resume_through_the_api_keeps_the_runs_seed(tmp_path: Path) -> None:
     trainer.run()
     assert json.loads((tmp_path / "config.json").read_text())["train"]["seed"] == 2
     assert checkpoint.load(tmp_path / LATEST)["train_config"]["seed"] == 2
+
+
+def test_resumed_schedule_on_hand_written_counters() -> None:
+    """The update schedule (origin, base) a resume goes on with: the saved one, or a
+    fresh one where learning resumes when the schedule's options change or the replay
+    buffer must refill."""
+    ckpt = {"counters": {"step": 425_000, "updates": 105_001, "schedule": [5000, 0]},
+            "train_config": {"learning_starts": 5000}}
+    assert resumed_schedule(ckpt, {}, 5000, 0) == ((5000, 0), False)
+    assert resumed_schedule(ckpt, {"tau": [0.005, 0.01]}, 5000, 0) == ((5000, 0), False)
+    assert resumed_schedule(ckpt, {"utd_ratio": [0.25, 1.0]}, 5000, 0) == (
+        (425_000, 105_001), True)
+    assert resumed_schedule(ckpt, {}, 5000, 5000) == ((430_000, 105_001), True)
+    assert resumed_schedule(ckpt, {"learning_starts": [5000, 500_000]}, 500_000, 0) == (
+        (500_000, 105_001), True)
+    old = {"counters": {"step": 425_000, "updates": 105_001},  # before schedules were saved
+           "train_config": {"learning_starts": 2000}}
+    assert resumed_schedule(old, {}, 2000, 0) == ((2000, 0), False)
+    assert resumed_schedule({"counters": old["counters"]}, {}, 0, 0) == ((1, 0), False)
+
+
+def test_a_resume_that_changes_the_update_ratio_applies_it_from_there_on(
+        tmp_path: Path) -> None:
+    """utd_ratio changed on resume: the next steps get the new ratio (not the updates the
+    new ratio would have owed since step 0), and a later resume keeps that schedule; a
+    resume without the replay buffer waits for it to refill, then updates at the ratio
+    instead of catching up in one burst."""
+    def run(steps: int, utd: float, resume: bool, name: str = "a", **over: object) -> int:
+        cfg = _small_run(tmp_path / name, steps, learning_starts=20, utd_ratio=utd,
+                         resume=str(tmp_path / name / LATEST) if resume else None, **over)
+        trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+        trainer.run()
+        return trainer.updates
+
+    assert run(60, 1.0, False, save_replay=True) == 41  # steps 20..60
+    assert run(100, 0.5, True, save_replay=True) == 41 + 20 + 1  # the old rule: 41, none
+    assert run(140, 0.5, True) == 41 + int(80 * 0.5) + 1
+    assert run(60, 1.0, False, "b") == 41  # no replay saved
+    assert run(100, 1.0, True, "b") == 41 + 20 + 1  # refills 20 steps; the old rule: 81
