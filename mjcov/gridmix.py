@@ -28,8 +28,8 @@ def with_grid_size(env_cfg: EnvConfig, grid_size: int) -> EnvConfig:
 class GridSizeMix(gym.Env):
     """Envs that differ in grid size only, behind one Gymnasium interface.
 
-    ``reset(seed=s)`` continues in ``envs[s % len(envs)]`` (without a seed: one drawn from
-    this env's ``np_random``); ``step`` goes to the env last reset. Repeat an env to weight
+    ``reset(seed=s)`` continues in ``envs[s % len(envs)]``, reset with ``s`` (without a
+    seed: ``s`` drawn from this env's ``np_random``); ``step`` goes to the env last reset. Repeat an env to weight
     its size. All of them must share the observation and action spaces' shapes.
     """
 
@@ -51,9 +51,9 @@ class GridSizeMix(gym.Env):
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        index = seed % len(self.envs) if seed is not None else int(
-            self.np_random.integers(len(self.envs)))
-        self.current = self.envs[index]
+        if seed is None:  # from this env's RNG: a mix seeded once stays reproducible
+            seed = int(self.np_random.integers(2**63 - 1))
+        self.current = self.envs[seed % len(self.envs)]
         return self.current.reset(seed=seed, options=options)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:

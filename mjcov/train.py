@@ -238,7 +238,7 @@ class Trainer:
             "mjcov_version": mjcov.__version__, "env_id": self.cfg.env_id,
             "env_kwargs": self.env_kwargs,
             "obs_dim": self.obs_dim, "act_dim": self.act_dim,
-            "obs_layout": layout_of(self.env, self.obs_dim),
+            "obs_layout": layout_of(self.evaluator.env, self.obs_dim),  # the policy's env
             "td3_config": dataclasses.asdict(self.td3),
             "train_config": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
             "networks": {n: getattr(self.nets, n).state_dict() for n in checkpoint.NETWORKS},

@@ -8,11 +8,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from mjcov import checkpoint
 from mjcov.config import EnvConfig
 from mjcov.gridmix import GridSizeMix, make_mixed_env, with_grid_size
 from mjcov.runconfig import TrainConfig
-from mjcov.train import Trainer
 from mjcov.resume import option_changes
+from mjcov.runlog import LATEST
+from mjcov.train import Trainer
+from mjcov.trainutil import layout_of
 from toy_envs import QUIET, SMALL
 
 SMALL_ENV = EnvConfig.from_kwargs(grid_size=16, map_size=4, map_scales=[1, 2],
@@ -49,9 +52,24 @@ def test_each_reset_gives_the_episode_of_the_env_its_seed_picks() -> None:
             got, want = mix.step(a), plain[grid].step(a)
             np.testing.assert_array_equal(got[0], want[0])
             assert got[1:4] == want[1:4]
-    mix.reset()  # no seed: one drawn from the mix's own RNG
-    assert mix.current in mix.envs
     mix.close()
+
+
+def test_unseeded_resets_of_a_mix_seeded_once_are_reproducible() -> None:
+    """Gymnasium's contract: reset(seed=s) once, then reset() gives the same episodes
+    each time, whichever size each reset picks (an env never seeded itself included)."""
+    def episodes() -> tuple[list[np.ndarray], list[int]]:
+        mix = make_mixed_env("MjCoverage-v0", SMALL_ENV, [16, 24])
+        obs, grids = [mix.reset(seed=4)[0]], [grid_of(mix.current)]  # seeds grid 16 only
+        for _ in range(6):
+            obs.append(mix.reset()[0])
+            grids.append(grid_of(mix.current))
+        mix.close()
+        return obs, grids
+    (a, grids), (b, again) = episodes(), episodes()
+    assert grids == again and grids[0] == 16 and 24 in grids
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
 
 
 def test_a_mix_refuses_envs_that_sense_differently() -> None:
@@ -90,6 +108,8 @@ def test_trainer_trains_on_the_mix_and_evaluates_at_the_env_size(
     assert grid_of(trainer.evaluator.env) == 16
     trainer.run()
     assert set(seen) == {16, 24}  # both sizes trained on
+    saved = checkpoint.load(tmp_path / LATEST)["obs_layout"]  # the policy's, not one flat part
+    assert saved == layout_of(make(SMALL_ENV), trainer.obs_dim) and "maps" in saved
     with pytest.raises(ValueError, match="give it no env_fn"):
         Trainer(cfg, SMALL, SMALL_ENV, env_fn=lambda: make(SMALL_ENV), log=lambda s: None)
 
