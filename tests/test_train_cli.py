@@ -159,3 +159,22 @@ def test_cli_trains_on_mjcoverage_and_refuses_other_env_args(tmp_path: Path) -> 
     assert_one_line_error(cli("--resume", tmp_path / LATEST, "--time-limit-factor", "3",
                               "--total-steps", "400"),  # the last --change-task is not kept
                           "incompatible", "time_limit_factor=2.0 in the checkpoint, 3.0 here")
+
+
+def test_an_empty_tuple_option_can_be_given_empty_and_counts_as_given() -> None:
+    """--train-grid-sizes with no sizes: back to --grid-size only, and given explicitly, so
+    a resume of a mixed-size run does not take the checkpoint's sizes; options that need
+    values still refuse none."""
+    from mjcov.cli._args import build_config
+    from mjcov.cli.train import make_parser, parse
+    from mjcov.runconfig import TrainConfig
+
+    parser = make_parser()
+    args, explicit = parse(parser, ["--train-grid-sizes"])
+    assert "train_grid_sizes" in explicit
+    assert build_config(TrainConfig, args).train_grid_sizes == ()
+    args, explicit = parse(parser, ["--train-grid-sizes", "40", "100"])
+    assert build_config(TrainConfig, args).train_grid_sizes == (40, 100)
+    assert "train_grid_sizes" not in parse(parser, [])[1]
+    with pytest.raises(SystemExit):
+        parse(parser, ["--hidden-sizes"])

@@ -68,8 +68,8 @@ def _parser_kwargs(tp: Any, default: Any) -> dict[str, Any]:
     if origin in (types.UnionType, typing.Union):  # "int | None": "none" means None
         inner = next(a for a in args if a is not type(None))
         return {"type": lambda s: None if s.lower() == "none" else inner(s)}
-    if origin is tuple:
-        return {"type": args[0], "nargs": "+"}
+    if origin is tuple:  # an empty default may be given empty: "--train-grid-sizes"
+        return {"type": args[0], "nargs": "*" if default == () else "+"}
     return {"type": tp}
 
 
