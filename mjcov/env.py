@@ -110,7 +110,8 @@ class CoverageEnv(gym.Env):
     ``num_obstacles``, ``num_rangefinders``, ``max_range``, ``frame_skip``,
     ``coverage_goal``, ``alpha``, ``beta``, ``collision_penalty``, ...) and
     ``render_mode="rgb_array"`` (a top-down view with the coverage drawn on the floor,
-    ``width`` x ``height`` pixels, 480 x 480 by default). A bad value raises ValueError naming the argument and its accepted range.
+    ``width`` x ``height`` pixels, 480 x 480 by default). A bad value raises ValueError
+    naming the argument and its accepted range.
 
     ## Version History
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the

@@ -29,8 +29,9 @@ class GridSizeMix(gym.Env):
     """Envs that differ in grid size only, behind one Gymnasium interface.
 
     ``reset(seed=s)`` continues in ``envs[s % len(envs)]``, reset with ``s`` (without a
-    seed: ``s`` drawn from this env's ``np_random``); ``step`` goes to the env last reset. Repeat an env to weight
-    its size. All of them must share the observation and action spaces' shapes.
+    seed: ``s`` drawn from this env's ``np_random``); ``step`` goes to the env last reset.
+    Repeat an env to weight its size. All of them must share the observation and action
+    spaces' shapes.
     """
 
     def __init__(self, envs: Sequence[gym.Env]) -> None:

@@ -93,6 +93,12 @@ SCHEDULE_OPTIONS = ("utd_ratio", "learning_starts")
 """The training options that set the update schedule (Trainer._updates_due)."""
 
 
+def first_schedule(learning_starts: int) -> tuple[int, int]:
+    """A new run's update schedule (origin, base): updates owed at step s are
+    base + int((s - origin) * utd_ratio) + 1 from origin on."""
+    return max(learning_starts, 1), 0
+
+
 def resumed_schedule(ckpt: dict[str, Any], changed: dict[str, Any], learning_starts: int,
                      missing: int) -> tuple[tuple[int, int], bool]:
     """The update schedule (origin, base) a resumed run goes on with, and whether it starts
@@ -101,9 +107,8 @@ def resumed_schedule(ckpt: dict[str, Any], changed: dict[str, Any], learning_sta
     learning resumes, so the new settings apply from there on (not to the steps already
     trained) and a refilled buffer is not hit with the updates owed to the old one."""
     counters = ckpt["counters"]
-    if not (set(SCHEDULE_OPTIONS) & set(changed) or missing):
-        starts = ckpt.get("train_config", {}).get("learning_starts", learning_starts)
-        return tuple(counters.get("schedule", (max(starts, 1), 0))), False
+    if not (set(SCHEDULE_OPTIONS) & set(changed) or missing):  # learning_starts as saved
+        return tuple(counters.get("schedule", first_schedule(learning_starts))), False
     return (max(learning_starts, counters["step"] + missing, 1), counters["updates"]), True
 
 

@@ -52,7 +52,8 @@ class TrainConfig:
     train_grid_sizes: tuple[int, ...] = ()
     """Grid sizes of the training maps, one per episode chosen by its seed (repeat a size to
     weight it: 40 40 100), for a curriculum over map size; empty, the default: the env's
-    --grid-size only (given with no sizes on resume: back to --grid-size only). Evaluation and the saved policy keep --grid-size. MjCoverage-v0 only."""
+    --grid-size only (given with no sizes on resume: back to --grid-size only). Evaluation
+    and the saved policy keep --grid-size. MjCoverage-v0 only."""
     eval_every: int = 10_000
     """Evaluate (and write latest.pt, metrics.csv, curves.png) every this many env steps."""
     eval_episodes: int = 5

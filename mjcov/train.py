@@ -28,8 +28,9 @@ from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult
 from mjcov.runlog import BEST, LATEST
-from mjcov.resume import (PLACE, describe_changes, extend_history, learner_changes,
-                          option_changes, resumed_schedule, segment, setting_changes)
+from mjcov.resume import (PLACE, describe_changes, extend_history, first_schedule,
+                          learner_changes, option_changes, resumed_schedule, segment,
+                          setting_changes)
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
                              layout_of, progress_bar, rank, resolve_device, resolve_threads,
                              rng_states, set_rng_states)
@@ -81,8 +82,7 @@ class Trainer:
         self.opts = make_optimisers(self.nets, td3)
         self.dtype = obs_dtype(td3, self.device, self.obs_dim)
         self.step = self.updates = self.episodes = 0
-        # updates owed at step s: base + int((s - origin) * utd_ratio) + 1 from origin on
-        self.schedule = (max(cfg.learning_starts, 1), 0)  # (origin, base)
+        self.schedule = first_schedule(cfg.learning_starts)  # (origin, base) of the updates
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls
         self._since: float | None = None  # perf_counter() at the start of the current one
         self.losses: dict[str, torch.Tensor] = {}
