@@ -178,3 +178,24 @@ def test_an_empty_tuple_option_can_be_given_empty_and_counts_as_given() -> None:
     assert "train_grid_sizes" not in parse(parser, [])[1]
     with pytest.raises(SystemExit):
         parse(parser, ["--hidden-sizes"])
+
+
+def test_a_percent_sign_in_a_field_docstring_is_help_text() -> None:
+    """argparse %-formats help strings: a field documented with "90%" must not break
+    --help (it raised TypeError before the generator escaped it)."""
+    import argparse
+    from dataclasses import dataclass
+
+    from mjcov.cli._args import add_config_args
+
+    @dataclass(frozen=True)
+    class Shares:
+        """Shares."""
+
+        goal: float = 0.9
+        """Stop at 90% coverage (a 100%% literal too)."""
+
+    parser = argparse.ArgumentParser()
+    add_config_args(parser, Shares, "shares")
+    text = parser.format_help()
+    assert "90% coverage" in text and "100%% literal" in text

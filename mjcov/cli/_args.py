@@ -93,7 +93,8 @@ def add_config_args(parser: argparse.ArgumentParser, cls: type, title: str,
         kwargs = _parser_kwargs(tp, default) | ({"metavar": f.metadata["metavar"]}
                                                 if "metavar" in f.metadata else {})
         group.add_argument("--" + f.name.replace("_", "-"), dest=f.name, default=default,
-                           help=f"{help_text} (default: {shown})", **kwargs)
+                           help=f"{help_text} (default: {shown})".replace("%", "%%"),
+                           **kwargs)  # argparse %-formats help: a docstring's % is text
 
 
 def _owner(cls: type, path: tuple[str, ...]) -> type:
