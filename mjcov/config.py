@@ -102,11 +102,16 @@ class RewardConfig:
     (stall_limit steps in a row without new floor), so that a training episode that gives
     up costs more than one that covers on. Needs a stall_limit to fire; not paid on a step
     whose physics diverged. 0: off."""
+    remaining_weight: float = 0.0
+    """Shaping: reward for new floor as a share of the floor still uncovered, weight x
+    (ln(1 - C_{t-1}) - ln(1 - C_t)) with 1 - C floored at 0.01, so that at 90% coverage a
+    cell pays ten times what it paid at the start (it sums to weight x ln(1 / (1 - C)),
+    at most weight x ln(100)). 0: off."""
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "collision_penalty", "collision_onset_penalty",
                      "area_weight", "time_penalty", "frontier_weight", "border_weight",
-                     "stop_penalty", "stall_penalty"):
+                     "stop_penalty", "stall_penalty", "remaining_weight"):
             check_range(name, getattr(self, name), 0.0, 1e6)
         check_range("stop_distance", self.stop_distance, 1e-6, 1.0)  # 0: never fires
 

@@ -83,7 +83,9 @@ class CoverageEnv(gym.Env):
     ``reward_stop = -stop_penalty`` on a step in which the robot's centre moved less than
     ``stop_distance`` (standing, or turning on the spot; not on an unstable step);
     ``reward_stall = -stall_penalty`` once, on the step at which the ``stall_limit`` ends
-    the episode (not on an unstable step).
+    the episode (not on an unstable step); ``reward_remaining = remaining_weight *
+    (ln(1 - C_{t-1}) - ln(1 - C_t))``, 1 - C floored at 0.01 (new floor as a share of
+    the floor still uncovered: the last cells pay as much as the first).
 
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed
@@ -116,8 +118,8 @@ class CoverageEnv(gym.Env):
     ## Version History
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
       ``open_map`` channel, the ``compass``, the ``border_weight`` term, the route
-      compass, ``compass_route``, the ``stop_penalty`` and ``stall_penalty`` terms, and
-      the ``stall_clock``).
+      compass, ``compass_route``, the ``stop_penalty`` and ``stall_penalty`` terms, the
+      ``stall_clock``, and the ``remaining_weight`` term).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -207,7 +209,7 @@ class CoverageEnv(gym.Env):
         stall_ended = limit is not None and self._stalled >= limit
         terms = reward_terms(self.config.reward, gain, dist, touching, onset, gain * self._area,
                              0.0 if unstable else frontier - self._frontier, border_growth,
-                             stopped, stall_ended and not unstable)
+                             stopped, stall_ended and not unstable, self.grid.coverage)
         terminated = (self.grid.coverage >= self.config.coverage_goal
                       or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
         truncated = unstable or self.steps >= self.max_episode_steps or stall_ended

@@ -7,24 +7,40 @@ still and bumping cost: new floor in m², a time penalty, a penalty per contact 
 potential-based pull towards the nearest floor not yet covered, a penalty on the growth
 of the border between covered and uncovered reachable floor (the total variation term of
 Jonnarth et al., ICML 2024: it makes leaving islands cost and closing them pay), a
-penalty per step spent standing or turning on the spot, and a penalty paid once when the
-stall limit ends a training episode.
+penalty per step spent standing or turning on the spot, a penalty paid once when the
+stall limit ends a training episode, and a reward for new floor as a share of the floor
+still uncovered (so that the last cells pay as much as the first, not a hundredth).
 The env returns every term in ``info`` as ``reward_<name>``; the reward is their sum.
 """
 
 from __future__ import annotations
 
+import math
+
 from mjcov.config import RewardConfig
 
 TERMS = ("reward_coverage", "reward_area", "reward_distance", "reward_collision", "reward_time",
-         "reward_frontier", "reward_border", "reward_stop", "reward_stall")
+         "reward_frontier", "reward_border", "reward_stop", "reward_stall",
+         "reward_remaining")
 """Keys of the reward terms in ``info``, in a fixed order."""
+
+REMAINING_FLOOR = 0.01
+"""The smallest uncovered share the remaining term divides by (the default goal's 1%), so
+that its sum over an episode is at most weight x ln(100)."""
+
+
+def remaining_gain(coverage: float, gain: float) -> float:
+    """ln(1 - C_{t-1}) - ln(1 - C_t), each 1 - C floored at REMAINING_FLOOR: the new floor
+    as a share of the floor still uncovered, summed over the steps as a log."""
+    before = max(1.0 - (coverage - gain), REMAINING_FLOOR)
+    return math.log(before) - math.log(max(1.0 - coverage, REMAINING_FLOOR))
 
 
 def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_contact: bool,
                  new_contact: bool = False, new_area: float = 0.0,
                  frontier_gain: float = 0.0, border_growth: float = 0.0,
-                 stopped: bool = False, stall_ended: bool = False) -> dict[str, float]:
+                 stopped: bool = False, stall_ended: bool = False,
+                 coverage: float = 0.0) -> dict[str, float]:
     """The named reward terms of one env step.
 
     ``coverage_gain`` is C_t - C_{t-1} (a fraction), ``new_area`` the same gain in m²,
@@ -33,7 +49,7 @@ def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_co
     ``border_growth`` how many metres longer the border between covered and uncovered
     reachable floor became (negative: shorter), ``stopped`` whether the robot's centre
     moved less than ``cfg.stop_distance`` this step, ``stall_ended`` whether the stall
-    limit ends the episode at this step."""
+    limit ends the episode at this step, ``coverage`` C_t (read by the remaining term)."""
     collision = (cfg.collision_penalty if in_contact else 0.0) + (
         cfg.collision_onset_penalty if new_contact else 0.0)
     return {
@@ -46,4 +62,6 @@ def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_co
         "reward_border": -cfg.border_weight * border_growth,
         "reward_stop": -cfg.stop_penalty if stopped else 0.0,
         "reward_stall": -cfg.stall_penalty if stall_ended else 0.0,
+        "reward_remaining": cfg.remaining_weight * remaining_gain(coverage, coverage_gain)
+        if cfg.remaining_weight else 0.0,
     }

@@ -1,5 +1,7 @@
 """The env's reward terms: they sum to the reward, and the shaping terms telescope."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -17,7 +19,8 @@ def make(**kwargs):
 
 
 SHAPED = dict(area_weight=50.0, time_penalty=0.05, collision_onset_penalty=2.0,
-              frontier_weight=2.0, border_weight=4.0, stop_penalty=0.1, stall_penalty=5.0)
+              frontier_weight=2.0, border_weight=4.0, stop_penalty=0.1, stall_penalty=5.0,
+              remaining_weight=20.0)
 
 
 @pytest.mark.parametrize("kwargs", [{}, SHAPED], ids=["paper", "shaped"])
@@ -130,3 +133,16 @@ def test_stall_term_is_paid_on_the_step_the_stall_limit_ends_the_episode():
     env = make(stall_penalty=5.0).unwrapped  # no stall limit: never paid
     env.reset(seed=2)
     assert all(env.step(np.zeros(2))[4]["reward_stall"] == 0.0 for _ in range(60))
+
+
+def test_remaining_term_telescopes_to_the_log_of_the_uncovered_share():
+    env = make(remaining_weight=20.0).unwrapped
+    _, info = env.reset(seed=4)
+    first, total = info["coverage"], 0.0
+    assert first > 0.0  # the start footprint is covered
+    for t in range(200):
+        *_, info = env.step(np.array([1.0, 0.6 if t % 50 < 25 else 1.0]))
+        total += info["reward_remaining"]
+    assert info["coverage"] > first + 0.02
+    assert total == pytest.approx(20.0 * math.log((1 - first) / (1 - info["coverage"])),
+                                  abs=1e-9)

@@ -1,9 +1,11 @@
 """Reward terms on hand-computed values."""
 
+import math
+
 import pytest
 
 from mjcov.config import RewardConfig
-from mjcov.reward import TERMS, reward_terms
+from mjcov.reward import TERMS, remaining_gain, reward_terms
 
 
 def test_paper_equation_one_and_collision_term():
@@ -45,7 +47,7 @@ def test_shaping_is_off_by_default():
 
 @pytest.mark.parametrize("name", ["collision_onset_penalty", "area_weight", "time_penalty",
                                   "border_weight", "stop_penalty", "stop_distance",
-                                  "stall_penalty"])
+                                  "stall_penalty", "remaining_weight"])
 def test_bad_shaping_weight_is_rejected(name):
     with pytest.raises(ValueError, match=name):
         RewardConfig(**{name: float("nan")})
@@ -88,3 +90,21 @@ def test_stall_term_is_paid_once_when_the_stall_limit_ends_the_episode():
     assert reward_terms(cfg, 0.0, 0.0, False, stall_ended=True)["reward_stall"] == -5.0
     assert reward_terms(cfg, 0.0, 0.0, False, stall_ended=False)["reward_stall"] == 0.0
     assert reward_terms(RewardConfig(), 0.0, 0.0, False, stall_ended=True)["reward_stall"] == 0.0
+
+
+def test_remaining_term_pays_new_floor_as_a_share_of_what_is_left():
+    cfg = RewardConfig(remaining_weight=10.0)
+    first = reward_terms(cfg, 0.1, 0.0, False, coverage=0.1)["reward_remaining"]
+    assert first == pytest.approx(10.0 * math.log(1.0 / 0.9))  # 0 -> 0.1
+    late = reward_terms(cfg, 0.04, 0.0, False, coverage=0.94)["reward_remaining"]
+    assert late == pytest.approx(10.0 * math.log(0.1 / 0.06))  # 0.9 -> 0.94: 5 x the first
+    past = reward_terms(cfg, 0.02, 0.0, False, coverage=1.0)["reward_remaining"]
+    assert past == pytest.approx(10.0 * math.log(0.02 / 0.01))  # 1 - C floored at 0.01
+    assert reward_terms(cfg, 0.0, 0.0, False, coverage=0.5)["reward_remaining"] == 0.0
+    assert reward_terms(RewardConfig(), 0.1, 0.0, False, coverage=0.1)["reward_remaining"] == 0.0
+
+
+def test_remaining_gain_sums_to_the_log_of_what_is_left():
+    steps = [0.0, 0.3, 0.3, 0.75, 0.9, 0.995]
+    total = sum(remaining_gain(c, c - b) for b, c in zip(steps, steps[1:]))
+    assert total == pytest.approx(math.log(1.0 / 0.01))  # telescopes; 0.005 floored to 0.01
