@@ -8,8 +8,6 @@ Tables and plots are made from the records by mjcov.report.
 
 from __future__ import annotations
 
-import contextlib
-import json
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -17,15 +15,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from mjcov.atomic import atomic_write_text
 from mjcov.config import check_range
 from mjcov.machine import describe_libraries, describe_machine
 from mjcov.metrics import first_step, stopped_steps
+from mjcov.records import episode_key, exclusive, load_records, network_path, write_json
 
-RESULTS_JSON = "results.json"
-"""File of the per-episode records in the output directory."""
-LOCK_FILE = ".mjcov-eval.lock"
-"""Lock file in the output directory, held while an evaluation writes there."""
 EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage", "path_length_m",
                   "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
                   "t99_steps", "lower_bound_m", "length_ratio", "stopped_steps", "terminated",
@@ -184,53 +178,6 @@ def _run(job: tuple[str, int, int, int | None, bool]) -> dict[str, Any]:
     return run_episode(spec, grid, seed, max_steps, keep_path=keep_path)
 
 
-def spec_of(rec: dict[str, Any]) -> str:
-    """The policy spec a record was run with (records older than "spec": its label)."""
-    return rec.get("spec", rec["policy"])
-
-
-def network_path(spec: str) -> Path | None:
-    """The checkpoint a policy spec names ('td3:PATH', 'ddpg:PATH'), else None."""
-    label, _, path = spec.partition(":")
-    return Path(path) if path and label in ("td3", "ddpg") else None
-
-
-def episode_key(rec: dict[str, Any]) -> tuple[str, int, int]:
-    """(policy spec, grid size, seed): what identifies an episode across runs."""
-    return spec_of(rec), rec["grid_size"], rec["seed"]
-
-
-def load_records(path: Path) -> list[dict[str, Any]]:
-    """Records of an earlier (possibly interrupted) run; [] where there is none."""
-    if not path.exists():
-        return []
-    try:
-        records = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not a results file ({exc}); move it away or pass --rerun") from None
-    if not isinstance(records, list):
-        raise ValueError(f"{path}: expected a list of episode records; move it away or pass --rerun")
-    return records
-
-
-@contextlib.contextmanager
-def exclusive(folder: Path) -> Iterator[None]:
-    """Hold the output folder's lock: two evaluations rewriting one results.json would
-    drop each other's episodes. ValueError when another process holds it."""
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: no lock
-        yield
-        return
-    with open(folder / LOCK_FILE, "w") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise ValueError(f"{folder}: another mjcov-eval is writing there; wait for it "
-                             f"or choose another --out") from None
-        yield
-
-
 def run_all(cfg: EvalConfig, progress=None, save: Path | None = None) -> list[dict[str, Any]]:
     """Run every episode of ``cfg``; ``progress`` (tqdm-like) is advanced per episode.
 
@@ -297,8 +244,3 @@ def _run_ray(jobs: list, address: str | None):
     while pending:
         done, pending = ray.wait(pending)
         yield from ray.get(done)
-
-
-def write_json(records: list[dict[str, Any]], path: Path) -> Path:
-    """Write the records atomically."""
-    return atomic_write_text(path, json.dumps(records, indent=1))

@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from mjcov.evaluate import network_path, spec_of
+from mjcov.records import network_path, spec_of
 from mjcov.runlog import run_dir_of, variant_of
 
 RESULTS_MD = "results.md"

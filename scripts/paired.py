@@ -19,7 +19,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from mjcov.evaluate import load_records
+from mjcov.records import load_records
 from mjcov.report import mean_ci
 
 from _episodes import json_line  # beside this script

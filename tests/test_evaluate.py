@@ -172,7 +172,7 @@ def test_resume_refuses_a_file_that_is_not_results(tmp_path):
 
 
 def test_two_evaluations_cannot_write_one_folder(tmp_path):
-    from mjcov.evaluate import exclusive
+    from mjcov.records import exclusive
 
     cfg = EvalConfig(policy=("random",), seeds="1000", max_steps=5, workers=1)
     with exclusive(tmp_path):  # as another mjcov-eval writing there would

@@ -29,7 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from tqdm import tqdm
 
-    from mjcov.evaluate import RESULTS_JSON, EvalConfig, run_all
+    from mjcov.evaluate import EvalConfig, run_all
+    from mjcov.records import RESULTS_JSON
     from mjcov.report import write_report
     from mjcov.rollout import PolicyError
 
