@@ -105,8 +105,9 @@ class RewardConfig:
     remaining_weight: float = 0.0
     """Shaping: reward for new floor as a share of the floor still uncovered, weight x
     (ln(1 - C_{t-1}) - ln(1 - C_t)) with 1 - C floored at 0.01, so that at 90% coverage a
-    cell pays ten times what it paid at the start (it sums to weight x ln(1 / (1 - C)),
-    at most weight x ln(100)). 0: off."""
+    cell pays about ten times what it paid at C = 0 (over an episode it sums to weight x
+    ln((1 - first C) / (1 - last C)), at most weight x ln(100); a coverage_goal above 0.99
+    gets nothing for its last cells). 0: off."""
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "collision_penalty", "collision_onset_penalty",

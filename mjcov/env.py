@@ -85,7 +85,8 @@ class CoverageEnv(gym.Env):
     ``reward_stall = -stall_penalty`` once, on the step at which the ``stall_limit`` ends
     the episode (not on an unstable step); ``reward_remaining = remaining_weight *
     (ln(1 - C_{t-1}) - ln(1 - C_t))``, 1 - C floored at 0.01 (new floor as a share of
-    the floor still uncovered: the last cells pay as much as the first).
+    the floor still uncovered: a cell pays about 1 / (1 - C) times what it paid at C = 0;
+    like the coverage term, kept on an unstable step).
 
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed

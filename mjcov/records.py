@@ -1,7 +1,8 @@
 """Evaluation records on disk: results.json, its lock, and the keys that name an episode.
 
-mjcov.evaluate writes the records and mjcov.report reads them; a policy spec is the
-``--policy`` text ('td3:PATH', 'ddpg:PATH', or a planner's name).
+mjcov.evaluate reads and writes the file (scripts/paired.py reads it); mjcov.report names
+the policies of the records from their specs. A policy spec is the ``--policy`` text
+('td3:PATH', 'ddpg:PATH', or a planner's name).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ RESULTS_JSON = "results.json"
 """File of the per-episode records in the output directory."""
 LOCK_FILE = ".mjcov-eval.lock"
 """Lock file in the output directory, held while an evaluation writes there."""
+
 
 def spec_of(rec: dict[str, Any]) -> str:
     """The policy spec a record was run with (records older than "spec": its label)."""

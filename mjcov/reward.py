@@ -9,7 +9,8 @@ of the border between covered and uncovered reachable floor (the total variation
 Jonnarth et al., ICML 2024: it makes leaving islands cost and closing them pay), a
 penalty per step spent standing or turning on the spot, a penalty paid once when the
 stall limit ends a training episode, and a reward for new floor as a share of the floor
-still uncovered (so that the last cells pay as much as the first, not a hundredth).
+still uncovered (each halving of the uncovered floor pays the same, so a cell pays about
+1 / (1 - C) times what it paid at C = 0).
 The env returns every term in ``info`` as ``reward_<name>``; the reward is their sum.
 """
 
@@ -40,7 +41,7 @@ def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_co
                  new_contact: bool = False, new_area: float = 0.0,
                  frontier_gain: float = 0.0, border_growth: float = 0.0,
                  stopped: bool = False, stall_ended: bool = False,
-                 coverage: float = 0.0) -> dict[str, float]:
+                 coverage: float | None = None) -> dict[str, float]:
     """The named reward terms of one env step.
 
     ``coverage_gain`` is C_t - C_{t-1} (a fraction), ``new_area`` the same gain in m²,
@@ -49,7 +50,10 @@ def reward_terms(cfg: RewardConfig, coverage_gain: float, distance: float, in_co
     ``border_growth`` how many metres longer the border between covered and uncovered
     reachable floor became (negative: shorter), ``stopped`` whether the robot's centre
     moved less than ``cfg.stop_distance`` this step, ``stall_ended`` whether the stall
-    limit ends the episode at this step, ``coverage`` C_t (read by the remaining term)."""
+    limit ends the episode at this step, ``coverage`` C_t (needed by the remaining term:
+    ValueError when its weight is on and it is missing)."""
+    if cfg.remaining_weight and coverage is None:
+        raise ValueError("reward_terms: remaining_weight is on, so coverage (C_t) is needed")
     collision = (cfg.collision_penalty if in_contact else 0.0) + (
         cfg.collision_onset_penalty if new_contact else 0.0)
     return {

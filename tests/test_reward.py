@@ -102,6 +102,9 @@ def test_remaining_term_pays_new_floor_as_a_share_of_what_is_left():
     assert past == pytest.approx(10.0 * math.log(0.02 / 0.01))  # 1 - C floored at 0.01
     assert reward_terms(cfg, 0.0, 0.0, False, coverage=0.5)["reward_remaining"] == 0.0
     assert reward_terms(RewardConfig(), 0.1, 0.0, False, coverage=0.1)["reward_remaining"] == 0.0
+    assert reward_terms(RewardConfig(), 0.1, 0.0, False)["reward_remaining"] == 0.0
+    with pytest.raises(ValueError, match="coverage"):  # not a silent ln(1 + gain)
+        reward_terms(cfg, 0.1, 0.0, False)
 
 
 def test_remaining_gain_sums_to_the_log_of_what_is_left():
