@@ -62,18 +62,24 @@ def load_replay(path: str | Path) -> dict[str, np.ndarray]:
         raise CheckpointError(f"{path}: unreadable replay buffer file ({_first_line(e)})") from None
 
 
+EMPTY_REPLAY = ("; learning goes on from an empty buffer, which can undo much of what was "
+                "learnt (docs/learning.md: from the shipped policy's checkpoint, 13.6 points "
+                "lost in 100k steps); resume from the run's latest.pt to keep its buffer")
+"""What a resume without its replay buffer adds to the log: a measured warning."""
+
+
 def restore_replay(ckpt: dict[str, Any], path: str | Path, replay: Any, step: int) -> str:
     """Load the replay file saved beside checkpoint ``path`` into ``replay`` when it is
     there and from the checkpoint's ``step``; returns what happened, for the log."""
     if not ckpt.get("replay_file"):
-        return "not restored (none was saved with this checkpoint)"
+        return "not restored (none was saved with this checkpoint)" + EMPTY_REPLAY
     file = Path(path).parent / ckpt["replay_file"]
     if not file.exists():
-        return f"not restored ({file} is missing)"
+        return f"not restored ({file} is missing)" + EMPTY_REPLAY
     state = load_replay(file)
     saved_at = int(state.get("step", -1))
     if saved_at != step:
-        return f"not restored ({file} is from step {saved_at}, not {step})"
+        return f"not restored ({file} is from step {saved_at}, not {step})" + EMPTY_REPLAY
     replay.load_state_dict(state)
     return f"restored ({len(replay)} transitions from {file})"
 

@@ -163,7 +163,11 @@ def test_restore_replay_loads_only_the_file_of_the_same_step(tmp_path: Path) -> 
     assert "not restored (none" in checkpoint.restore_replay({}, ckpt_path, dst, 7)
     assert "from step 7, not 9" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 9)
     assert len(dst) == 0
-    assert "restored (5 transitions" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 7)
+    restored = checkpoint.restore_replay(ckpt, ckpt_path, dst, 7)
+    assert "restored (5 transitions" in restored and checkpoint.EMPTY_REPLAY not in restored
     np.testing.assert_array_equal(dst.reward[:5], src.reward[:5])
     (tmp_path / "replay.npz").unlink()
     assert "is missing" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 7)
+    for missing in ({}, ckpt):  # every empty buffer says what it costs
+        assert checkpoint.restore_replay(missing, ckpt_path, dst, 7).endswith(
+            checkpoint.EMPTY_REPLAY)
