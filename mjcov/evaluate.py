@@ -65,7 +65,8 @@ class EvalConfig:
 
     def episodes(self) -> list[tuple[str, int, int]]:
         """Every (policy, grid_size, seed) to run."""
-        return [(p, g, s) for p in self.policy for g in self.grid_size for s in parse_seeds(self.seeds)]
+        seeds = parse_seeds(self.seeds)
+        return [(p, g, s) for p in self.policy for g in self.grid_size for s in seeds]
 
 
 def parse_seeds(text: str) -> list[int]:

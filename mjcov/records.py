@@ -44,9 +44,11 @@ def load_records(path: Path) -> list[dict[str, Any]]:
     try:
         records = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not a results file ({exc}); move it away or pass --rerun") from None
+        raise ValueError(f"{path}: not a results file ({exc}); move it away or pass "
+                         f"--rerun") from None
     if not isinstance(records, list):
-        raise ValueError(f"{path}: expected a list of episode records; move it away or pass --rerun")
+        raise ValueError(f"{path}: expected a list of episode records; move it away or "
+                         f"pass --rerun")
     return records
 
 
