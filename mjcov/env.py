@@ -198,7 +198,8 @@ class CoverageEnv(gym.Env):
         self._touching = touching
         self._sense()
         self.steps += 1
-        gain = self.grid.coverage - before
+        after = self.grid.coverage
+        gain = after - before
         frontier, self._frontier = self._frontier, self._frontier_distance()
         border_growth = (self.grid.border_edges - edges_before) * self.config.world.cell_size
         stopped = not unstable and dist < self.config.reward.stop_distance
@@ -210,8 +211,8 @@ class CoverageEnv(gym.Env):
         stall_ended = limit is not None and self._stalled >= limit
         terms = reward_terms(self.config.reward, gain, dist, touching, onset, gain * self._area,
                              0.0 if unstable else frontier - self._frontier, border_growth,
-                             stopped, stall_ended and not unstable, self.grid.coverage)
-        terminated = (self.grid.coverage >= self.config.coverage_goal
+                             stopped, stall_ended and not unstable, after)
+        terminated = (after >= self.config.coverage_goal
                       or self.sim.upright() < UPRIGHT_MIN or not self._in_arena(x, y))
         truncated = unstable or self.steps >= self.max_episode_steps or stall_ended
         info = self._info(unstable)
