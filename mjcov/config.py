@@ -118,7 +118,8 @@ class RewardConfig:
 
 
 POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame_skip",
-               "map_size", "map_scales", "open_map", "compass", "compass_route", "stall_clock")
+               "map_size", "map_scales", "open_map", "compass", "compass_route", "compass_patch",
+               "stall_clock")
 """Env arguments a trained policy brings to evaluation and rendering: what it senses and
 what its actions do, and its map size as a default. The rest (obstacles, time limit, goal,
 reward) is the task, which the caller sets: the same for every policy compared."""
@@ -165,6 +166,12 @@ class EnvConfig:
     it reaches, at a waypoint about 0.5 m along, with the distance measured along the
     route. Replanned every step; travels with a trained policy. Off: straight at the
     nearest open cell, through any box."""
+    compass_patch: int = 0
+    """Needs compass. Point it only at open cells with at least this many open cells in
+    their 3 x 3 neighbourhood (themselves included; 0-9), while any cell is such a patch;
+    after that at any open cell. So the compass passes over slivers a cell or two wide
+    along a box, which the footprint sweeps only by scraping it, for floor worth driving
+    to. 0: off (the nearest open cell, as in v0's compass)."""
     stall_clock: int | None = None
     """Add a clock to the observation: min(k / stall_clock, 1), k the steps in a row
     without new coverage, so that what a standing robot senses changes for its first
@@ -193,6 +200,10 @@ class EnvConfig:
         for name in ("open_map", "compass", "compass_route"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
+        check_range("compass_patch", self.compass_patch, 0, 9, integer=True)
+        if self.compass_patch and not self.compass:
+            raise ValueError(f"compass_patch={self.compass_patch} needs compass=True (it "
+                             "changes what the compass points at)")
         if self.compass_route and not self.compass:
             raise ValueError("compass_route=True needs compass=True (it changes what the "
                              "compass points at)")

@@ -262,10 +262,12 @@ class MultiScaleMaps:
                 count[a, b] = c
                 level[OPEN, a, b] = 1.0 if c > 0 else 0.0
 
-    def nearest_open(self, x: float, y: float) -> tuple[float, float] | None:
-        """Offset (dx, dy) in metres from (x, y) to the centre of the nearest open cell,
-        straight-line; None when no cell is open (or open cells are not tracked)."""
-        idx = np.flatnonzero(self.open)
+    def nearest_open(self, x: float, y: float, among: np.ndarray | None = None
+                     ) -> tuple[float, float] | None:
+        """Offset (dx, dy) in metres from (x, y) to the centre of the nearest open cell (of
+        the (N, N) bool grid ``among``, when given), straight-line; None when there is none
+        (or open cells are not tracked)."""
+        idx = np.flatnonzero(self.open if among is None else among)
         if idx.size == 0:
             return None
         dx = self._centres[idx // self.n] - x

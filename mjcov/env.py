@@ -13,7 +13,7 @@ from mjcov.config import EnvConfig
 from mjcov.coverage import CoverageGrid, MultiScaleMaps
 from mjcov.mjcf import build_model, robot_dims
 from mjcov.observation import (COMPASS_FEATURES, MOTION_FEATURES, clock_reading,
-                               compass_reading, obs_layout)
+                               compass_reading, compass_targets, obs_layout)
 from mjcov.reward import reward_terms
 from mjcov.sensors import Footprint, Ring
 from mjcov.sim import UPRIGHT_MIN, Simulation
@@ -57,7 +57,9 @@ class CoverageEnv(gym.Env):
       distance d / (d + max_range), and 1; all 0 while no cell is open. With
       ``compass_route``, along a route around the sensed obstacles instead: the bearing of
       a waypoint 0.5 m along it, and as d the distance to the waypoint plus the route
-      beyond it (mjcov.route); all 0 while no open cell is reachable.
+      beyond it (mjcov.route); all 0 while no open cell is reachable. With
+      ``compass_patch`` k, either compass passes over open cells with fewer than k open
+      cells in their 3 x 3 neighbourhood while any open cell has k.
     - ``clock`` (1, only with ``stall_clock``): min(k / stall_clock, 1), k the steps in a
       row without new coverage (0 after reset).
 
@@ -120,7 +122,7 @@ class CoverageEnv(gym.Env):
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
       ``open_map`` channel, the ``compass``, the ``border_weight`` term, the route
       compass, ``compass_route``, the ``stop_penalty`` and ``stall_penalty`` terms, the
-      ``stall_clock``, and the ``remaining_weight`` term).
+      ``stall_clock``, the ``remaining_weight`` term, and ``compass_patch``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -278,11 +280,12 @@ class CoverageEnv(gym.Env):
         """What a compass points at from the robot: the offset (dx, dy) and distance d in
         metres, along a route around the sensed obstacles (mjcov.route) or straight, or
         None when no open cell is (reachably) left. Needs the compass's open cells."""
-        x, y, _ = self._pose
+        (x, y, _), open_cells = self._pose, self.maps.open_grid()
+        targets = compass_targets(open_cells, self.config.compass_patch)
         if by_route:
-            return route.offset(self.maps.sensed_grid(), self.maps.open_grid(),
-                                self.config.world.cell_size, x, y, self._route_cells)
-        near = self.maps.nearest_open(x, y)
+            return route.offset(self.maps.sensed_grid(), open_cells,
+                                self.config.world.cell_size, x, y, self._route_cells, targets)
+        near = self.maps.nearest_open(x, y, targets)
         return None if near is None else (*near, math.hypot(*near))
 
     def _frontier_distance(self) -> float:

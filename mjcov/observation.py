@@ -1,4 +1,5 @@
-"""The flat observation's layout, the compass and the clock: pure Python, no physics.
+"""The flat observation's layout, the compass and the clock: pure Python and numpy, no
+physics.
 
 The env writes each part into its slice (``CoverageEnv.obs_layout``); policies and the
 networks read the same layout from a checkpoint.
@@ -7,6 +8,8 @@ networks read the same layout from a checkpoint.
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from mjcov.config import EnvConfig
 from mjcov.coverage import map_channels
@@ -49,3 +52,21 @@ def compass_reading(target: tuple[float, float, float] | None, yaw: float,
 def clock_reading(stalled: int, period: int) -> float:
     """The clock feature: the steps in a row without new coverage over ``period``, up to 1."""
     return min(stalled / period, 1.0)
+
+
+def neighbourhood_counts(cells: np.ndarray) -> np.ndarray:
+    """(N0, N1) uint8: how many of each cell's 3 x 3 neighbourhood (itself included) are
+    set in the bool grid ``cells``; beyond the edge counts as unset."""
+    padded = np.pad(cells, 1).view(np.uint8)  # runs every step: sums of three, twice
+    rows = padded[:-2] + padded[1:-1] + padded[2:]
+    return rows[:, :-2] + rows[:, 1:-1] + rows[:, 2:]
+
+
+def compass_targets(open_cells: np.ndarray, min_open: int) -> np.ndarray:
+    """The open cells a compass may point at: with ``min_open`` > 1, those with at least
+    that many open cells in their 3 x 3 neighbourhood, while there are any such patches;
+    otherwise (and with 0 or 1) every open cell."""
+    if min_open <= 1:
+        return open_cells
+    patches = open_cells & (neighbourhood_counts(open_cells) >= min_open)
+    return patches if patches.any() else open_cells

@@ -29,6 +29,7 @@ def test_a_robot_that_stands_still_is_read_at_every_stopped_step(monkeypatch) ->
     row = where_it_stops.summary("still", [ep])
     assert row["known"] == 1.0 and row["touching"] == 0.0
     assert 0.15 <= row["floor_m"] <= 0.3  # the first cells past the 0.15 m footprint
+    assert 0.0 <= row["sliver"] <= 1.0 and 0.0 < row["left_in_patches"] <= 1.0
 
 
 def test_a_planners_stops_and_their_summary() -> None:
@@ -48,10 +49,22 @@ def test_the_stops_are_the_ones_mjcov_eval_counts() -> None:
 
 
 def test_no_stops_summarise_as_null() -> None:
-    ep = {"coverage": 0.5, "stops": [], "floor_m_steps": [0.2, 0.3]}
+    ep = {"coverage": 0.5, "stops": [], "floor_m_steps": [0.2, 0.3], "left_in_patches": 0.4}
     row = json.loads(json_line(where_it_stops.summary("x", [ep])))
     assert row["stopped_steps"] == 0 and row["known"] is None and row["floor_m"] is None
+    assert row["sliver"] is None and row["left_in_patches"] == pytest.approx(0.4)
     assert row["floor_m_all_steps"] == pytest.approx(0.25)
+
+
+def test_slivers_are_counted_over_the_stops_with_a_route() -> None:
+    nan = float("nan")
+    stops = [(0.3, False, 0.2, True, True), (0.3, True, 0.2, True, False),
+             (0.5, False, 0.3, False, True), (nan, False, 0.4, False, False)]
+    ep = {"coverage": 0.5, "stops": stops, "floor_m_steps": [0.2], "left_in_patches": 0.25}
+    row = where_it_stops.summary("x", [ep])
+    assert row["known"] == 0.75 and row["touching"] == 0.25
+    assert row["sliver"] == pytest.approx(2 / 3)
+    assert row["sliver_patch_open"] == pytest.approx(1 / 3)
 
 
 @pytest.mark.parametrize("args, named", [
