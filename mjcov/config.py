@@ -168,10 +168,11 @@ class EnvConfig:
     nearest open cell, through any box."""
     compass_patch: int = 0
     """Needs compass. Point it only at open cells with at least this many open cells in
-    their 3 x 3 neighbourhood (themselves included; 0-9), while any cell is such a patch;
-    after that at any open cell. So the compass passes over slivers a cell or two wide
-    along a box, which the footprint sweeps only by scraping it, for floor worth driving
-    to. 0: off (the nearest open cell, as in v0's compass)."""
+    their 3 x 3 neighbourhood (themselves included; 2-9 take effect), while any such
+    patch is open (and, for the route compass, reachable); after that at any open cell.
+    So with 5 the compass passes over slivers a cell wide along a box, which the
+    footprint sweeps only by scraping it, for floor worth driving to. 0 or 1: off (the
+    nearest open cell, as in v0's compass)."""
     stall_clock: int | None = None
     """Add a clock to the observation: min(k / stall_clock, 1), k the steps in a row
     without new coverage, so that what a standing robot senses changes for its first

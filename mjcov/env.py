@@ -59,7 +59,8 @@ class CoverageEnv(gym.Env):
       a waypoint 0.5 m along it, and as d the distance to the waypoint plus the route
       beyond it (mjcov.route); all 0 while no open cell is reachable. With
       ``compass_patch`` k, either compass passes over open cells with fewer than k open
-      cells in their 3 x 3 neighbourhood while any open cell has k.
+      cells in their 3 x 3 neighbourhood while any open cell (for the route compass: any
+      reachable one) has at least k.
     - ``clock`` (1, only with ``stall_clock``): min(k / stall_clock, 1), k the steps in a
       row without new coverage (0 after reset).
 

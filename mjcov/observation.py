@@ -57,7 +57,7 @@ def clock_reading(stalled: int, period: int) -> float:
 def neighbourhood_counts(cells: np.ndarray) -> np.ndarray:
     """(N0, N1) uint8: how many of each cell's 3 x 3 neighbourhood (itself included) are
     set in the bool grid ``cells``; beyond the edge counts as unset."""
-    padded = np.pad(cells, 1).view(np.uint8)  # runs every step: sums of three, twice
+    padded = np.pad(np.asarray(cells, bool), 1).view(np.uint8)  # every step: 3-sums, twice
     rows = padded[:-2] + padded[1:-1] + padded[2:]
     return rows[:, :-2] + rows[:, 1:-1] + rows[:, 2:]
 

@@ -138,8 +138,8 @@ def trace_back(waves: list[int], target: tuple[int, int], start: tuple[int, int]
 def plan(sensed: np.ndarray, open_cells: np.ndarray, start: tuple[int, int],
          cells: RouteCells, targets: np.ndarray | None = None) -> Route | None:
     """The route from ``start`` to the nearest reachable target cell (by route length; ties
-    go to the one nearest in a straight line, then to the lowest (i, j)), or None when no
-    target is reachable.
+    go to the one nearest in a straight line, then to the lowest (i, j)); to the nearest
+    reachable open cell when no target is reachable; None when no open cell is.
 
     ``sensed``, ``open_cells`` and ``targets`` (the open cells when None) are (N0, N1) bool
     grids, ``start`` the robot's cell."""
@@ -148,6 +148,8 @@ def plan(sensed: np.ndarray, open_cells: np.ndarray, start: tuple[int, int],
         raise ValueError(f"start={start} lies outside the {n0} x {n1} grid")
     free = passable(sensed, open_cells, start, cells.clearance)
     waves, hit = wavefront(free, start, open_cells if targets is None else targets)
+    if not hit and targets is not None:  # the targets are cut off: any open cell will do
+        waves, hit = wavefront(free, start, open_cells)
     row = sensed.shape[1] + 1
     if not hit:
         return None
@@ -163,8 +165,8 @@ def offset(sensed: np.ndarray, open_cells: np.ndarray, cell: float, x: float, y:
            ) -> tuple[float, float, float] | None:
     """What the route compass reads at (x, y) in metres: the offset (dx, dy) to the
     waypoint's centre and the route's length in metres (straight to the waypoint, then
-    one cell per step), or None when no target (by default: no open cell) is reachable. A
-    point outside the grid plans from the nearest cell."""
+    one cell per step), or None when no open cell is reachable (:func:`plan`). A point
+    outside the grid plans from the nearest cell."""
     n0, n1 = sensed.shape
     start = (min(max(int(x / cell), 0), n0 - 1), min(max(int(y / cell), 0), n1 - 1))
     route = plan(sensed, open_cells, start, cells, targets)

@@ -49,6 +49,20 @@ def test_plan_routes_to_the_targets_past_a_nearer_open_cell():
     assert (r.target, r.length, r.waypoint) == ((7, 4), 5, (4, 4))
 
 
+def test_plan_falls_back_to_any_open_cell_when_the_targets_are_cut_off():
+    sensed = np.zeros((9, 9), bool)
+    sensed[5, :] = True  # a wall across the grid
+    open_cells = np.zeros((9, 9), bool)
+    open_cells[1, 4] = True  # reachable
+    open_cells[7, 3:6] = open_cells[8, 3:6] = True  # a patch behind the wall
+    targets = compass_targets(open_cells, 5)
+    assert targets[7:, 3:6].any() and not targets[1, 4]
+    cells = route.RouteCells(1, 2)
+    assert route.plan(sensed, open_cells, (2, 4), cells, targets).target == (1, 4)
+    open_cells[1, 4] = False  # now nothing open is reachable
+    assert route.plan(sensed, open_cells, (2, 4), cells, compass_targets(open_cells, 5)) is None
+
+
 def test_compass_patch_is_checked_and_travels_with_a_policy():
     with pytest.raises(ValueError, match=r"compass_patch=5 needs compass=True"):
         CoverageEnv(compass_patch=5, **MAPS)
@@ -77,10 +91,13 @@ def test_the_env_compass_points_at_a_patch_while_one_is_open(by_route):
             target, (x, y, _) = env.compass_target(by_route), env.pose
             if target is None or not (open_cells & (counts >= 5)).any():
                 continue
-            if by_route:  # the waypoint lies on the way: check the route's own end
-                start = (int(x / c), int(y / c))
-                goal = route.plan(env.maps.sensed_grid(), open_cells, start, env._route_cells,
-                                  compass_targets(open_cells, patch)).target
+            targets = compass_targets(open_cells, patch)
+            if by_route:  # the reading is the route's; the waypoint lies on the way to its end
+                sensed = env.maps.sensed_grid()
+                assert target == route.offset(sensed, open_cells, c, x, y, env._route_cells,
+                                              targets)
+                goal = route.plan(sensed, open_cells, (int(x / c), int(y / c)),
+                                  env._route_cells, targets).target
             else:
                 goal = (int((x + target[0]) / c), int((y + target[1]) / c))
                 assert math.hypot(*target[:2]) == pytest.approx(target[2])
