@@ -281,13 +281,19 @@ class CoverageEnv(gym.Env):
         """What a compass points at from the robot: the offset (dx, dy) and distance d in
         metres, along a route around the sensed obstacles (mjcov.route) or straight, or
         None when no open cell is (reachably) left. Needs the compass's open cells."""
-        (x, y, _), open_cells = self._pose, self.maps.open_grid()
-        targets = compass_targets(open_cells, self.config.compass_patch)
+        x, y, _ = self._pose
         if by_route:
-            return route.offset(self.maps.sensed_grid(), open_cells,
-                                self.config.world.cell_size, x, y, self._route_cells, targets)
-        near = self.maps.nearest_open(x, y, targets)
+            return route.reading(self.compass_plan(), self.config.world.cell_size, x, y)
+        near = self.maps.nearest_open(
+            x, y, compass_targets(self.maps.open_grid(), self.config.compass_patch))
         return None if near is None else (*near, math.hypot(*near))
+
+    def compass_plan(self) -> route.Route | None:
+        """The route the route compass reads from here (mjcov.route), or None."""
+        (x, y, _), open_cells = self._pose, self.maps.open_grid()
+        return route.plan_at(self.maps.sensed_grid(), open_cells, self.config.world.cell_size,
+                             x, y, self._route_cells,
+                             compass_targets(open_cells, self.config.compass_patch))
 
     def _frontier_distance(self) -> float:
         """Metres to the nearest uncovered reachable cell: computed only when the

@@ -160,17 +160,29 @@ def plan(sensed: np.ndarray, open_cells: np.ndarray, start: tuple[int, int],
     return Route(waypoint, target, length, max(length - cells.ahead, 0))
 
 
-def offset(sensed: np.ndarray, open_cells: np.ndarray, cell: float, x: float, y: float,
-           cells: RouteCells, targets: np.ndarray | None = None
-           ) -> tuple[float, float, float] | None:
-    """What the route compass reads at (x, y) in metres: the offset (dx, dy) to the
-    waypoint's centre and the route's length in metres (straight to the waypoint, then
-    one cell per step), or None when no open cell is reachable (:func:`plan`). A point
-    outside the grid plans from the nearest cell."""
+def plan_at(sensed: np.ndarray, open_cells: np.ndarray, cell: float, x: float, y: float,
+            cells: RouteCells, targets: np.ndarray | None = None) -> Route | None:
+    """:func:`plan` from the point (x, y) in metres: from its cell, or from the nearest
+    cell of the grid for a point outside it."""
     n0, n1 = sensed.shape
     start = (min(max(int(x / cell), 0), n0 - 1), min(max(int(y / cell), 0), n1 - 1))
-    route = plan(sensed, open_cells, start, cells, targets)
+    return plan(sensed, open_cells, start, cells, targets)
+
+
+def reading(route: Route | None, cell: float, x: float, y: float
+            ) -> tuple[float, float, float] | None:
+    """What the route compass reads at (x, y) in metres for ``route``: the offset (dx, dy)
+    to the waypoint's centre and the route's length in metres (straight to the waypoint,
+    then one cell per step); None for no route."""
     if route is None:
         return None
     dx, dy = (route.waypoint[0] + 0.5) * cell - x, (route.waypoint[1] + 0.5) * cell - y
     return dx, dy, math.hypot(dx, dy) + route.beyond * cell
+
+
+def offset(sensed: np.ndarray, open_cells: np.ndarray, cell: float, x: float, y: float,
+           cells: RouteCells, targets: np.ndarray | None = None
+           ) -> tuple[float, float, float] | None:
+    """What the route compass reads at (x, y) in metres (:func:`reading` of
+    :func:`plan_at`), or None when no open cell is reachable."""
+    return reading(plan_at(sensed, open_cells, cell, x, y, cells, targets), cell, x, y)

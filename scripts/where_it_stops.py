@@ -24,7 +24,7 @@ from typing import Any
 from mjcov import route
 from mjcov.evaluate import run_episode
 from mjcov.metrics import STOP_WINDOW, stopped_mask
-from mjcov.observation import compass_targets, neighbourhood_counts
+from mjcov.observation import neighbourhood_counts
 
 from _episodes import compass_kwargs, mean, median, parser, print_rows, run  # beside it
 
@@ -45,21 +45,13 @@ class Readings:
         self.rows: list[Row] = []
 
     def __call__(self, env: Any) -> None:
-        target = env.compass_target(by_route=True)
-        (x, y, _), c = env.pose, env.config.world.cell_size
+        plan, (x, y, _), c = env.compass_plan(), env.pose, env.config.world.cell_size
         self.path.append((x, y))
         open_cells = env.maps.open_grid()
         counts = neighbourhood_counts(open_cells)
-        sliver = False
-        if target is not None:  # where the route ends, as the env's compass plans it
-            n = open_cells.shape[0]
-            start = (min(max(int(x / c), 0), n - 1), min(max(int(y / c), 0), n - 1))
-            end = route.plan(env.maps.sensed_grid(), open_cells, start,
-                             route.cells_for(env.robot.radius, c),
-                             compass_targets(open_cells, env.config.compass_patch)).target
-            sliver = bool(counts[end] < PATCH)
-        self.rows.append((math.nan if target is None else target[2], env.sim.in_contact(),
-                          env.grid.nearest_uncovered(x, y, c), sliver,
+        self.rows.append((math.nan if plan is None else route.reading(plan, c, x, y)[2],
+                          env.sim.in_contact(), env.grid.nearest_uncovered(x, y, c),
+                          plan is not None and bool(counts[plan.target] < PATCH),
                           bool((open_cells & (counts >= PATCH)).any())))
 
 
