@@ -146,6 +146,11 @@ class EnvConfig:
     stall_limit: int | None = None
     """Truncate after this many steps in a row without new coverage (None: never). For
     training: a robot stuck on a box then stops filling the replay buffer."""
+    start_beside_obstacle: float = 0.0
+    """Share of episodes (0 to 1) that start beside a box or the arena's wall, facing it
+    to within 45 degrees, instead of at a free cell anywhere: a recovery curriculum for
+    training (the shipped policy stands pressed into a box on a third of its stops).
+    0: off, as in v0; a training run's evaluation always uses 0."""
     map_size: int = 16
     """Side, in map cells, of each egocentric map crop in the observation."""
     map_scales: tuple[int, ...] = (1, 2, 4, 8)
@@ -202,6 +207,7 @@ class EnvConfig:
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
         check_range("compass_patch", self.compass_patch, 0, 9, integer=True)
+        check_range("start_beside_obstacle", self.start_beside_obstacle, 0.0, 1.0)
         if self.compass_patch and not self.compass:
             raise ValueError(f"compass_patch={self.compass_patch} needs compass=True (it "
                              "changes what the compass points at)")

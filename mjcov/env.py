@@ -94,7 +94,8 @@ class CoverageEnv(gym.Env):
     ## Starting State
     A new layout for every reset, drawn from the env's seeded generator: the same seed
     gives the same world and, for the same actions, the same trajectory. The robot starts
-    at rest at a random free cell centre with a random heading.
+    at rest at a random free cell centre with a random heading (with
+    ``start_beside_obstacle``, that share of episodes beside a box or wall, facing it).
 
     ## Episode End
     Terminated when coverage >= coverage_goal, when the robot flips (up axis z < 0.5) or
@@ -123,7 +124,8 @@ class CoverageEnv(gym.Env):
     - v0: initial version (added later, off by default: the ``frontier_weight`` term, the
       ``open_map`` channel, the ``compass``, the ``border_weight`` term, the route
       compass, ``compass_route``, the ``stop_penalty`` and ``stall_penalty`` terms, the
-      ``stall_clock``, the ``remaining_weight`` term, and ``compass_patch``).
+      ``stall_clock``, the ``remaining_weight`` term, ``compass_patch`` and
+      ``start_beside_obstacle``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -152,6 +154,8 @@ class CoverageEnv(gym.Env):
         cfg = self.config
         self.layout = worldgen.generate(cfg.world, self.robot.radius,
                                         int(self.np_random.integers(2**63 - 1)))
+        if cfg.start_beside_obstacle and self.np_random.random() < cfg.start_beside_obstacle:
+            self.layout = worldgen.start_beside_obstacle(self.layout, self.np_random)
         self.sim = Simulation(build_model(self.layout, cfg.num_rangefinders, cfg.max_range),
                               cfg.frame_skip)
         n, c = cfg.world.grid_size, cfg.world.cell_size

@@ -78,6 +78,9 @@ def train_and_eval_envs(env_id: str, env_cfg: EnvConfig, grid_sizes: Sequence[in
     mix; for evaluation, ``env_fn()`` (default: ``env_id`` with ``env_cfg``, at its size)."""
     if env_fn is not None and grid_sizes:
         raise ValueError("train_grid_sizes builds its own envs: give it no env_fn")
-    env_fn = env_fn or (lambda: make_env(env_id, env_cfg))
-    train_env = make_mixed_env(env_id, env_cfg, grid_sizes) if grid_sizes else env_fn()
-    return train_env, env_fn()
+    if env_fn is None:
+        train_env = (make_mixed_env(env_id, env_cfg, grid_sizes) if grid_sizes
+                     else make_env(env_id, env_cfg))
+        eval_cfg = dataclasses.replace(env_cfg, start_beside_obstacle=0.0)  # the real task
+        return train_env, make_env(env_id, eval_cfg)
+    return env_fn(), env_fn()

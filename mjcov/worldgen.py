@@ -8,7 +8,7 @@ plus a margin, so no passage is ever blocked. Grids are indexed ``[ix, iy]``; ce
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -74,6 +74,39 @@ def generate(config: WorldConfig, robot_radius: float, seed: int) -> Layout:
     component = labels == labels[ix, iy]
     reachable = dilate_disc(component, robot_radius / c)
     return Layout(config, robot_radius, boxes, start, occupancy, cfree, reachable)
+
+
+NEIGHBOURS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy])
+"""The 8 offsets of a cell's neighbours, (dx, dy) in cells."""
+FACING_SPREAD = np.pi / 4
+"""A start beside an obstacle faces it to within this many radians either way."""
+
+
+def start_beside_obstacle(layout: Layout, rng: np.random.Generator) -> Layout:
+    """The same world with the robot started beside a box or wall, facing it.
+
+    A recovery curriculum for training: the start cell is one where the start pose fits
+    but a neighbour's does not (within a cell of touching), and the heading points at
+    such a neighbour, give or take FACING_SPREAD, so the robot must back off or turn
+    before it can cover much. ``reachable`` is recomputed from the new start.
+    """
+    config, radius = layout.config, layout.robot_radius
+    start_ok = free_centres(layout.boxes, config, radius + START_MARGIN)
+    n = config.grid_size
+    padded = np.pad(start_ok, 1, constant_values=False)
+    blocked = np.stack([~padded[1 + dx:n + 1 + dx, 1 + dy:n + 1 + dy] for dx, dy in NEIGHBOURS])
+    candidates = np.flatnonzero(start_ok & blocked.any(axis=0))
+    if candidates.size == 0:  # nothing to start beside: keep the layout's own start
+        return layout
+    ix, iy = np.unravel_index(rng.choice(candidates), start_ok.shape)
+    dx, dy = NEIGHBOURS[rng.choice(np.flatnonzero(blocked[:, ix, iy]))]
+    yaw = float(np.arctan2(dy, dx) + rng.uniform(-FACING_SPREAD, FACING_SPREAD))
+    yaw = float((yaw + np.pi) % (2 * np.pi) - np.pi)
+    c = config.cell_size
+    labels = component_labels(layout.cfree)
+    reachable = dilate_disc(labels == labels[ix, iy], radius / c)
+    return replace(layout, start=(float((ix + 0.5) * c), float((iy + 0.5) * c), yaw),
+                   reachable=reachable)
 
 
 def place_boxes(config: WorldConfig, robot_radius: float, rng: np.random.Generator) -> np.ndarray:
