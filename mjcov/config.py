@@ -147,10 +147,10 @@ class EnvConfig:
     """Truncate after this many steps in a row without new coverage (None: never). For
     training: a robot stuck on a box then stops filling the replay buffer."""
     start_beside_obstacle: float = 0.0
-    """Share of episodes (0 to 1) that start beside a box or the arena's wall, facing it
-    to within 45 degrees, instead of at a free cell anywhere: a recovery curriculum for
-    training (the shipped policy stands pressed into a box on a third of its stops).
-    0: off, as in v0; a training run's evaluation always uses 0."""
+    """Share of episodes (0 to 1) that start beside a box or the arena's wall, facing its
+    nearest point to within 45 degrees, instead of at a free cell anywhere: a recovery
+    curriculum for training (where the recipe's policies stand still, they touch a box
+    on 12-50% of the steps). 0: off, as in v0; a training run's evaluation uses 0."""
     map_size: int = 16
     """Side, in map cells, of each egocentric map crop in the observation."""
     map_scales: tuple[int, ...] = (1, 2, 4, 8)

@@ -20,6 +20,8 @@ MAX_RESTARTS = 20
 """Placement attempts from scratch before the parameters are declared impossible."""
 START_MARGIN = 0.02
 """Extra clearance in metres around the robot's disc at the start pose."""
+FACING_SPREAD = np.pi / 4
+"""A start beside an obstacle faces it to within this many radians either way."""
 
 
 @dataclass(frozen=True)
@@ -70,43 +72,50 @@ def generate(config: WorldConfig, robot_radius: float, seed: int) -> Layout:
     ix, iy = np.unravel_index(rng.choice(candidates), cfree.shape)
     c = config.cell_size
     start = (float((ix + 0.5) * c), float((iy + 0.5) * c), float(rng.uniform(-np.pi, np.pi)))
-    labels = component_labels(cfree)
-    component = labels == labels[ix, iy]
-    reachable = dilate_disc(component, robot_radius / c)
+    reachable = reachable_from(cfree, ix, iy, robot_radius / c)
     return Layout(config, robot_radius, boxes, start, occupancy, cfree, reachable)
-
-
-NEIGHBOURS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy])
-"""The 8 offsets of a cell's neighbours, (dx, dy) in cells."""
-FACING_SPREAD = np.pi / 4
-"""A start beside an obstacle faces it to within this many radians either way."""
 
 
 def start_beside_obstacle(layout: Layout, rng: np.random.Generator) -> Layout:
     """The same world with the robot started beside a box or wall, facing it.
 
     A recovery curriculum for training: the start cell is one where the start pose fits
-    but a neighbour's does not (within a cell of touching), and the heading points at
-    such a neighbour, give or take FACING_SPREAD, so the robot must back off or turn
-    before it can cover much. ``reachable`` is recomputed from the new start.
+    but a neighbour's does not (within about 1.5 cells of the clearance), and the heading
+    points at the nearest point of the nearest box or wall, give or take FACING_SPREAD,
+    so the robot must back off or turn before it can cover much. ``reachable`` is
+    recomputed from the new start.
     """
     config, radius = layout.config, layout.robot_radius
     start_ok = free_centres(layout.boxes, config, radius + START_MARGIN)
     n = config.grid_size
     padded = np.pad(start_ok, 1, constant_values=False)
-    blocked = np.stack([~padded[1 + dx:n + 1 + dx, 1 + dy:n + 1 + dy] for dx, dy in NEIGHBOURS])
-    candidates = np.flatnonzero(start_ok & blocked.any(axis=0))
-    if candidates.size == 0:  # nothing to start beside: keep the layout's own start
-        return layout
-    ix, iy = np.unravel_index(rng.choice(candidates), start_ok.shape)
-    dx, dy = NEIGHBOURS[rng.choice(np.flatnonzero(blocked[:, ix, iy]))]
-    yaw = float(np.arctan2(dy, dx) + rng.uniform(-FACING_SPREAD, FACING_SPREAD))
-    yaw = float((yaw + np.pi) % (2 * np.pi) - np.pi)
+    rim = start_ok & ~np.stack([padded[1 + dx:n + 1 + dx, 1 + dy:n + 1 + dy]
+                                for dx in (-1, 0, 1) for dy in (-1, 0, 1)]).all(axis=0)
+    assert rim.any(), "a non-empty start_ok always has a rim"  # generate() checked that
+    ix, iy = np.unravel_index(rng.choice(np.flatnonzero(rim)), rim.shape)
     c = config.cell_size
-    labels = component_labels(layout.cfree)
-    reachable = dilate_disc(labels == labels[ix, iy], radius / c)
-    return replace(layout, start=(float((ix + 0.5) * c), float((iy + 0.5) * c), yaw),
-                   reachable=reachable)
+    x, y = (ix + 0.5) * c, (iy + 0.5) * c
+    px, py = nearest_obstacle_point(layout.boxes, config.arena_side, x, y)
+    yaw = float(np.arctan2(py - y, px - x) + rng.uniform(-FACING_SPREAD, FACING_SPREAD))
+    yaw = float((yaw + np.pi) % (2 * np.pi) - np.pi)
+    return replace(layout, start=(float(x), float(y), yaw),
+                   reachable=reachable_from(layout.cfree, ix, iy, radius / c))
+
+
+def nearest_obstacle_point(boxes: np.ndarray, side: float, x: float,
+                           y: float) -> tuple[float, float]:
+    """The point of a box's outline or of the arena's wall nearest to (x, y), in metres."""
+    points = [(0.0, y), (side, y), (x, 0.0), (x, side)]  # the four walls
+    points += [(float(np.clip(x, cx - hx, cx + hx)), float(np.clip(y, cy - hy, cy + hy)))
+               for cx, cy, hx, hy in boxes]
+    gaps = [(px - x) ** 2 + (py - y) ** 2 for px, py in points]
+    return points[int(np.argmin(gaps))]
+
+
+def reachable_from(cfree: np.ndarray, ix: int, iy: int, radius_cells: float) -> np.ndarray:
+    """Cells the footprint sweeps from cell (ix, iy): its component of ``cfree``, dilated."""
+    labels = component_labels(cfree)
+    return dilate_disc(labels == labels[ix, iy], radius_cells)
 
 
 def place_boxes(config: WorldConfig, robot_radius: float, rng: np.random.Generator) -> np.ndarray:

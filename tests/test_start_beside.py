@@ -6,6 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from gymnasium.utils import seeding
+
+import mjcov
 from mjcov import worldgen
 from mjcov.config import POLICY_ARGS, EnvConfig, WorldConfig
 from mjcov.env import CoverageEnv
@@ -19,14 +22,27 @@ def _start_cell(layout: worldgen.Layout) -> tuple[int, int]:
     return int(layout.start[0] / c), int(layout.start[1] / c)
 
 
-def _faces_a_blocked_neighbour(start_ok: np.ndarray, ix: int, iy: int, yaw: float) -> bool:
-    n = start_ok.shape[0]
-    for dx, dy in worldgen.NEIGHBOURS:
-        jx, jy = ix + dx, iy + dy
-        blocked = not (0 <= jx < n and 0 <= jy < n) or not start_ok[jx, jy]
-        if blocked and math.cos(yaw - math.atan2(dy, dx)) >= math.cos(math.pi / 4) - 1e-9:
-            return True
-    return False
+def _brute_nearest(boxes: np.ndarray, side: float, x: float, y: float) -> np.ndarray:
+    """The nearest points of the walls and box outlines (all within 2 mm of the nearest,
+    for ties such as a corner), by sampling them every millimetre (independent of
+    worldgen's clamp)."""
+    t = np.linspace(0.0, 1.0, 4001)
+    outlines = [np.stack([np.zeros_like(t), t * side], 1), np.stack([t * side, np.zeros_like(t)], 1),
+                np.stack([np.full_like(t, side), t * side], 1), np.stack([t * side, np.full_like(t, side)], 1)]
+    for cx, cy, hx, hy in boxes:
+        xs, ys = cx - hx + 2 * hx * t, cy - hy + 2 * hy * t
+        outlines += [np.stack([xs, np.full_like(t, cy - hy)], 1), np.stack([xs, np.full_like(t, cy + hy)], 1),
+                     np.stack([np.full_like(t, cx - hx), ys], 1), np.stack([np.full_like(t, cx + hx), ys], 1)]
+    pts = np.concatenate(outlines)
+    gaps = np.hypot(pts[:, 0] - x, pts[:, 1] - y)
+    return pts[gaps <= gaps.min() + 2e-3]
+
+
+def _bearing_error(start: tuple[float, float, float], points: np.ndarray) -> float:
+    """The smallest angle between the start's heading and the bearing of one of ``points``."""
+    x, y, yaw = start
+    bearings = np.arctan2(points[:, 1] - y, points[:, 0] - x)
+    return float(np.min(np.abs((yaw - bearings + np.pi) % (2 * np.pi) - np.pi)))
 
 
 def test_empty_arena_by_hand():
@@ -39,15 +55,17 @@ def test_empty_arena_by_hand():
         moved = worldgen.start_beside_obstacle(layout, rng)
         ix, iy = _start_cell(moved)
         assert 2 <= ix <= 5 and 2 <= iy <= 5 and (ix in (2, 5) or iy in (2, 5))
-        # outward: at the rim x = 2 a heading of pi is dead on (cos = 1), 0 is away (-1)
-        outward = [(-1, 0)] * (ix == 2) + [(1, 0)] * (ix == 5) + \
-                  [(0, -1)] * (iy == 2) + [(0, 1)] * (iy == 5)
-        yaw = moved.start[2]
-        assert max(math.cos(yaw) * ox + math.sin(yaw) * oy for ox, oy in outward) > 0.0
+        # the nearest wall: cell 2's centre is 0.25 m from the wall at 0, cell 5's from 0.8
+        gaps = {math.pi: 0.1 * ix + 0.05, 0.0: 0.75 - 0.1 * ix,
+                -math.pi / 2: 0.1 * iy + 0.05, math.pi / 2: 0.75 - 0.1 * iy}
+        wall = min(gaps, key=gaps.get)
+        off = abs((moved.start[2] - wall + math.pi) % (2 * math.pi) - math.pi)
+        assert off <= math.pi / 4 + 1e-9 or math.isclose(off, 3 * math.pi / 4)  # a tied corner
         assert np.array_equal(moved.reachable, layout.reachable)
 
 
 def test_random_layouts_start_beside_and_facing():
+    slack = RADIUS + worldgen.START_MARGIN + math.sqrt(2) * 0.1 + 1e-9  # a rim cell's reach
     for seed in range(300):
         layout = worldgen.generate(WorldConfig(), RADIUS, seed)
         moved = worldgen.start_beside_obstacle(layout, np.random.default_rng(seed))
@@ -58,8 +76,29 @@ def test_random_layouts_start_beside_and_facing():
         c = layout.config.cell_size
         assert (x, y) == pytest.approx(((ix + 0.5) * c, (iy + 0.5) * c)), seed
         assert start_ok[ix, iy] and -math.pi <= yaw <= math.pi, seed
-        assert _faces_a_blocked_neighbour(start_ok, ix, iy, yaw), seed
+        near = _brute_nearest(layout.boxes, layout.config.arena_side, x, y)
+        assert math.hypot(near[0, 0] - x, near[0, 1] - y) <= slack, seed
+        assert _bearing_error(moved.start, near) <= worldgen.FACING_SPREAD + 1e-3, seed
         assert moved.reachable[ix, iy] and np.array_equal(moved.boxes, layout.boxes), seed
+
+
+def test_reachable_follows_the_new_start():
+    # a wall-to-wall box splits a 1.6 m arena in two halves; the start's half is reachable
+    config = WorldConfig(grid_size=16, num_obstacles=0)
+    boxes = np.array([[0.8, 0.8, 0.8, 0.05]])
+    cfree = worldgen.free_centres(boxes, config, RADIUS)
+    layout = worldgen.Layout(config, RADIUS, boxes, (0.45, 0.35, 0.0),
+                             worldgen.box_cells(boxes, 16, 0.1, 0.0), cfree,
+                             worldgen.reachable_from(cfree, 4, 3, RADIUS / 0.1))
+    halves = set()
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        moved = worldgen.start_beside_obstacle(layout, rng)
+        ix, iy = _start_cell(moved)
+        lower = iy < 8
+        halves.add(lower)
+        assert moved.reachable[:, 8:].any() != lower and moved.reachable[:, :8].any() == lower
+    assert halves == {True, False}
 
 
 def test_same_rng_same_start():
@@ -69,33 +108,39 @@ def test_same_rng_same_start():
     assert a.start == b.start
 
 
-def test_env_starts_beside_an_obstacle():
-    env = CoverageEnv(start_beside_obstacle=1.0)
-    env.reset(seed=5)
-    start_ok = worldgen.free_centres(env.layout.boxes, env.layout.config,
-                                     env.robot.radius + worldgen.START_MARGIN)
-    ix, iy = _start_cell(env.layout)
-    assert _faces_a_blocked_neighbour(start_ok, ix, iy, env.layout.start[2])
-    assert env.sim.pose()[:2] == pytest.approx(env.layout.start[:2], abs=1e-3)
+def test_env_starts_beside_an_obstacle_untouched_and_seeded():
+    env, again, plain = (CoverageEnv(start_beside_obstacle=1.0),
+                         CoverageEnv(start_beside_obstacle=1.0), CoverageEnv())
+    for seed in range(5):
+        env.reset(seed=seed)
+        again.reset(seed=seed)
+        plain.reset(seed=seed)
+        x, y, yaw = env.layout.start
+        assert again.layout.start == env.layout.start  # same seed, same start
+        assert np.array_equal(plain.layout.boxes, env.layout.boxes)  # and the same world
+        near = _brute_nearest(env.layout.boxes, env.layout.config.arena_side, x, y)
+        assert _bearing_error(env.layout.start, near) <= worldgen.FACING_SPREAD + 1e-3
+        assert env.sim.pose()[:2] == pytest.approx((x, y), abs=1e-3)
+        assert not env.sim.in_contact()  # beside, not in
+        assert env.step(np.zeros(2, np.float32))[4]["collisions"] == 0
+    for e in (env, again, plain):
+        e.close()
+
+
+def test_off_draws_nothing_more_from_the_env_rng():
+    # v0's reset draws one world seed from np_random; p = 0 must draw nothing else, so
+    # that unseeded resets after a seeded one give the v0 worlds
+    env = CoverageEnv(start_beside_obstacle=0.0)
+    env.reset(seed=11)
+    rng, _ = seeding.np_random(11)
+    rng.integers(2**63 - 1)
+    assert env.np_random.bit_generator.state == rng.bit_generator.state
     env.close()
-
-
-def test_off_is_the_v0_default_bit_for_bit():
-    runs = []
-    for kwargs in ({}, {"start_beside_obstacle": 0.0}):
-        env = CoverageEnv(**kwargs)
-        obs, _ = env.reset(seed=11)
-        trace = [obs]
-        for _ in range(20):
-            trace.append(env.step(np.array([0.7, 0.3], np.float32))[0])
-        runs.append(np.stack(trace))
-        env.close()
-    assert np.array_equal(runs[0], runs[1])
 
 
 def test_training_evaluates_on_the_real_task():
     cfg = EnvConfig.from_kwargs(start_beside_obstacle=0.5)
-    train_env, eval_env = train_and_eval_envs("MjCoverage-v0", cfg, ())
+    train_env, eval_env = train_and_eval_envs(mjcov.ENV_ID, cfg, ())
     assert train_env.unwrapped.config.start_beside_obstacle == 0.5
     assert eval_env.unwrapped.config.start_beside_obstacle == 0.0
     train_env.close()
