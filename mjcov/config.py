@@ -124,6 +124,10 @@ POLICY_ARGS = ("grid_size", "cell_size", "num_rangefinders", "max_range", "frame
 what its actions do, and its map size as a default. The rest (obstacles, time limit, goal,
 reward) is the task, which the caller sets: the same for every policy compared."""
 
+TRAINING_ONLY_ARGS = ("start_beside_obstacle",)
+"""Env arguments that shape training episodes only: a training run evaluates with their
+defaults (EnvConfig.for_evaluation), so a resume that changes one keeps its best.pt."""
+
 
 @dataclass(frozen=True)
 class EnvConfig:
@@ -228,6 +232,12 @@ class EnvConfig:
             groups[owners[key]][key] = tuple(value) if key == "map_scales" else value
         return cls(world=WorldConfig(**groups["world"]), reward=RewardConfig(**groups["reward"]),
                    **groups["env"])
+
+    def for_evaluation(self) -> "EnvConfig":
+        """This config with the TRAINING_ONLY_ARGS at their defaults: the task as evaluated."""
+        defaults = {f.name: f.default for f in dataclasses.fields(self)
+                    if f.name in TRAINING_ONLY_ARGS}
+        return dataclasses.replace(self, **defaults)
 
     def to_kwargs(self) -> dict[str, Any]:
         """The flat keyword arguments that rebuild this config (JSON-friendly)."""

@@ -75,12 +75,12 @@ def make_mixed_env(env_id: str, env_cfg: EnvConfig, grid_sizes: Sequence[int]) -
 def train_and_eval_envs(env_id: str, env_cfg: EnvConfig, grid_sizes: Sequence[int],
                         env_fn: Callable[[], gym.Env] | None = None) -> tuple[gym.Env, gym.Env]:
     """A training run's two envs: for training, ``env_fn()`` or, with ``grid_sizes``, their
-    mix; for evaluation, ``env_fn()`` (default: ``env_id`` with ``env_cfg``, at its size)."""
+    mix; for evaluation, ``env_fn()`` (default: ``env_id`` with ``env_cfg.for_evaluation()``,
+    at its size: without the training-only start curriculum)."""
     if env_fn is not None and grid_sizes:
         raise ValueError("train_grid_sizes builds its own envs: give it no env_fn")
     if env_fn is None:
         train_env = (make_mixed_env(env_id, env_cfg, grid_sizes) if grid_sizes
                      else make_env(env_id, env_cfg))
-        eval_cfg = dataclasses.replace(env_cfg, start_beside_obstacle=0.0)  # the real task
-        return train_env, make_env(env_id, eval_cfg)
+        return train_env, make_env(env_id, env_cfg.for_evaluation())
     return env_fn(), env_fn()

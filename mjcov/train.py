@@ -22,7 +22,7 @@ import torch
 import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
-from mjcov.config import POLICY_ARGS, EnvConfig
+from mjcov.config import POLICY_ARGS, TRAINING_ONLY_ARGS, EnvConfig
 from mjcov.gridmix import train_and_eval_envs
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
@@ -290,7 +290,7 @@ class Trainer:
     def _note_changes(self, ckpt: dict[str, Any]) -> None:
         """Say what this resume changed, and add it to the run's history. A new task or
         new evaluation settings get a fresh best.pt, since best.pt ranks evaluations of
-        one kind only."""
+        one kind only (a new TRAINING_ONLY_ARGS setting is not a new evaluation)."""
         task = setting_changes(ckpt["env_kwargs"], self.env_kwargs)
         learner = learner_changes(ckpt["td3_config"], self.td3)
         options = option_changes(ckpt.get("train_config", {}), self.cfg)
@@ -298,7 +298,7 @@ class Trainer:
                               ("training options", options)):
             if changes:
                 self.log(f"the {what} changed on resume: {describe_changes(changes)}")
-        if task or set(options) & set(EVAL_OPTIONS):
+        if set(task) - set(TRAINING_ONLY_ARGS) or set(options) & set(EVAL_OPTIONS):
             self.best = None
         self.history = extend_history(ckpt.get("history"),
                                       self._segment(task | learner | options))

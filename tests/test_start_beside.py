@@ -13,6 +13,8 @@ from mjcov import worldgen
 from mjcov.config import POLICY_ARGS, EnvConfig, WorldConfig
 from mjcov.env import CoverageEnv
 from mjcov.gridmix import train_and_eval_envs
+from mjcov.train import LATEST, TrainConfig, Trainer, train
+from toy_envs import QUIET, SMALL, PointGoal
 
 RADIUS = 0.15
 
@@ -146,9 +148,33 @@ def test_training_evaluates_on_the_real_task():
     train_env.close()
     eval_env.close()
     assert "start_beside_obstacle" not in POLICY_ARGS  # the task's, not the policy's
+    mixed, mixed_eval = train_and_eval_envs(mjcov.ENV_ID, cfg, (40, 12))
+    assert {e.unwrapped.config.start_beside_obstacle for e in mixed.envs} == {0.5}
+    assert mixed_eval.unwrapped.config.start_beside_obstacle == 0.0
+    mixed.close()
+    mixed_eval.close()
 
 
 @pytest.mark.parametrize("bad", [-0.1, 1.5])
 def test_share_out_of_range(bad):
     with pytest.raises(ValueError, match=r"start_beside_obstacle.*1"):
         EnvConfig.from_kwargs(start_beside_obstacle=bad)
+
+
+def test_a_new_start_curriculum_on_resume_keeps_best(tmp_path):
+    """best.pt ranks evaluations, which always start anywhere: a resume that changes the
+    share keeps it (a real task change, for contrast, starts it afresh)."""
+    def cfg(steps: int, **over: object) -> TrainConfig:
+        return TrainConfig(**(dict(total_steps=steps, learning_starts=50, eval_every=100,
+                                   eval_episodes=1, buffer_size=500, out=str(tmp_path))
+                              | QUIET | over))
+    train(cfg(100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    resumed = dict(resume=str(tmp_path / LATEST), change_task=True)
+    kept = Trainer(cfg(200, **resumed), SMALL, EnvConfig(start_beside_obstacle=0.5),
+                   env_fn=PointGoal, log=lambda s: None)
+    fresh = Trainer(cfg(200, **resumed), SMALL, EnvConfig(time_limit_factor=2.0),
+                    env_fn=PointGoal, log=lambda s: None)
+    assert kept.best is not None and fresh.best is None
+    for t in (kept, fresh):
+        t.env.close()
+        t.evaluator.env.close()
