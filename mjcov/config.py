@@ -154,7 +154,7 @@ class EnvConfig:
     """Share of episodes (0 to 1) that start beside a box or the arena's wall, facing its
     nearest point to within 45 degrees, instead of at a free cell anywhere: a recovery
     curriculum for training (where the recipe's policies stand still, they touch a box
-    on 12-50% of the steps). 0: off, as in v0; a training run's evaluation uses 0."""
+    or wall on 12-50% of the steps). 0: off, as in v0; a training run's evaluation uses 0."""
     map_size: int = 16
     """Side, in map cells, of each egocentric map crop in the observation."""
     map_scales: tuple[int, ...] = (1, 2, 4, 8)
@@ -235,9 +235,9 @@ class EnvConfig:
 
     def for_evaluation(self) -> "EnvConfig":
         """This config with the TRAINING_ONLY_ARGS at their defaults: the task as evaluated."""
-        defaults = {f.name: f.default for f in dataclasses.fields(self)
-                    if f.name in TRAINING_ONLY_ARGS}
-        return dataclasses.replace(self, **defaults)
+        defaults = EnvConfig().to_kwargs()
+        return EnvConfig.from_kwargs(**(self.to_kwargs()
+                                        | {k: defaults[k] for k in TRAINING_ONLY_ARGS}))
 
     def to_kwargs(self) -> dict[str, Any]:
         """The flat keyword arguments that rebuild this config (JSON-friendly)."""

@@ -60,9 +60,10 @@ def test_empty_arena_by_hand():
         # the nearest wall: cell 2's centre is 0.25 m from the wall at 0, cell 5's from 0.8
         gaps = {math.pi: 0.1 * ix + 0.05, 0.0: 0.75 - 0.1 * ix,
                 -math.pi / 2: 0.1 * iy + 0.05, math.pi / 2: 0.75 - 0.1 * iy}
-        wall = min(gaps, key=gaps.get)
-        off = abs((moved.start[2] - wall + math.pi) % (2 * math.pi) - math.pi)
-        assert off <= math.pi / 4 + 1e-9 or math.isclose(off, 3 * math.pi / 4)  # a tied corner
+        nearest = [w for w, gap in gaps.items() if math.isclose(gap, min(gaps.values()))]
+        off = min(abs((moved.start[2] - w + math.pi) % (2 * math.pi) - math.pi)
+                  for w in nearest)  # either wall of a tied corner
+        assert off <= math.pi / 4 + 1e-9
         assert np.array_equal(moved.reachable, layout.reachable)
 
 
@@ -101,6 +102,24 @@ def test_reachable_follows_the_new_start():
         halves.add(lower)
         assert moved.reachable[:, 8:].any() != lower and moved.reachable[:, :8].any() == lower
     assert halves == {True, False}
+
+
+def test_the_spread_goes_both_ways():
+    # in an empty arena the nearest wall is exact: the heading's error takes both signs
+    layout = worldgen.generate(WorldConfig(grid_size=8, num_obstacles=0), RADIUS, seed=0)
+    rng, signs = np.random.default_rng(2), set()
+    for _ in range(40):
+        x, y, yaw = worldgen.start_beside_obstacle(layout, rng).start
+        px, py = worldgen.nearest_obstacle_point(layout.boxes, layout.config.arena_side, x, y)
+        error = (yaw - math.atan2(py - y, px - x) + math.pi) % (2 * math.pi) - math.pi
+        assert abs(error) <= worldgen.FACING_SPREAD + 1e-9
+        signs.add(error > 0)
+    assert signs == {True, False}
+
+
+def test_for_evaluation_resets_only_the_training_only_args():
+    cfg = EnvConfig.from_kwargs(start_beside_obstacle=0.7, num_obstacles=3, stall_limit=50)
+    assert cfg.for_evaluation() == EnvConfig.from_kwargs(num_obstacles=3, stall_limit=50)
 
 
 def test_same_rng_same_start():
