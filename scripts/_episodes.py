@@ -62,6 +62,11 @@ def mean(values: Iterable[float]) -> float:
     return statistics.fmean(values) if values else math.nan
 
 
+def means(eps: list[dict[str, Any]], keys: Iterable[str]) -> dict[str, float]:
+    """Each of ``keys`` averaged over the episode records ``eps`` (NaN over none)."""
+    return {k: mean(e[k] for e in eps) for k in keys}
+
+
 def median(values: Iterable[float]) -> float:
     """The median, NaN when there is nothing to take it of."""
     values = list(values)

@@ -18,7 +18,7 @@ from typing import Any
 from mjcov.config import check_range
 from mjcov.evaluate import run_episode
 
-from _episodes import mean, parser, print_rows, run  # beside this script
+from _episodes import means, parser, print_rows, run  # beside this script
 
 
 class Contacts:
@@ -45,11 +45,8 @@ def episode(job: tuple[str, int, int, int]) -> dict[str, Any]:
 
 def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
     """Means over one policy's episodes."""
-    return {"spec": spec, "episodes": len(eps), "steps": mean(e["steps"] for e in eps),
-            "contact_steps": mean(e["contact_steps"] for e in eps),
-            "collisions": mean(e["collisions"] for e in eps),
-            "away_m": mean(e["away_m"] for e in eps),
-            "coverage": mean(e["coverage"] for e in eps)}
+    return {"spec": spec, "episodes": len(eps)} | means(
+        eps, ("steps", "contact_steps", "collisions", "away_m", "coverage"))
 
 
 def main() -> None:

@@ -20,7 +20,7 @@ import numpy as np
 from mjcov.config import check_range
 from mjcov.evaluate import run_episode
 
-from _episodes import mean, parser, print_rows, run  # beside this script
+from _episodes import means, parser, print_rows, run  # beside this script
 
 
 class Noise:
@@ -50,11 +50,8 @@ def checked(sigmas: list[float]) -> tuple[float, ...]:
 
 def summary(spec: str, sigma: float, eps: list[dict[str, Any]]) -> dict[str, Any]:
     """Means over one policy's episodes at one sigma."""
-    return {"spec": spec, "sigma": sigma, "episodes": len(eps),
-            "coverage": mean(e["coverage"] for e in eps),
-            "stopped_steps": mean(e["stopped_steps"] for e in eps),
-            "collisions": mean(e["collisions"] for e in eps),
-            "path_length_m": mean(e["path_length_m"] for e in eps)}
+    return {"spec": spec, "sigma": sigma, "episodes": len(eps)} | means(
+        eps, ("coverage", "stopped_steps", "collisions", "path_length_m"))
 
 
 def main() -> None:
