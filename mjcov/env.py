@@ -226,6 +226,18 @@ class CoverageEnv(gym.Env):
         info.update(terms)
         return self._obs.copy(), sum(terms.values()), terminated, truncated, info
 
+    def hand_over(self) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start the episode's counts again from here, for a training episode that another
+        driver began (mjcov.handover): steps (so the time limit), path length and contact
+        onsets and the stall count restart (the clock reads 0); the world, pose, coverage
+        and maps stay. Returns the observation and info that a reset here would."""
+        if self.sim is None:
+            raise RuntimeError("call reset() before hand_over()")
+        self.steps, self.path_length, self.collisions, self._stalled = 0, 0.0, 0, 0
+        if self.config.stall_clock is not None:
+            self._obs[self.obs_layout["clock"][0]] = clock_reading(0, self.config.stall_clock)
+        return self._obs.copy(), self._info(False)
+
     def render(self):
         if self.render_mode != "rgb_array" or self.sim is None:
             return None

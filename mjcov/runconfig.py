@@ -19,6 +19,7 @@ INVOCATION_ONLY = ("resume", "change_task")
 is not given from the checkpoint's saved config, never these."""
 
 LEARNING_OPTIONS = ("learning_starts", "utd_ratio", "buffer_size", "train_grid_sizes",
+                    "handover_share", "handover_planner", "handover_coverage",
                     "eval_every", "eval_episodes", "eval_max_steps")
 """TrainConfig fields that shape what a run learns or how it is evaluated: a resume that
 changes one records it in the run's history. The others name files, count steps or
@@ -54,6 +55,18 @@ class TrainConfig:
     weight it: 40 40 100), for a curriculum over map size; empty, the default: the env's
     --grid-size only (given with no sizes on resume: back to --grid-size only). Evaluation
     and the saved policy keep --grid-size. MjCoverage-v0 only."""
+    handover_share: float = 0.0
+    """Share of training episodes (0 to 1) that a classical online planner begins: it
+    drives from the start to a coverage drawn from handover_coverage, then hands the robot
+    and the maps it built to the policy, whose time limit counts from there
+    (mjcov.handover). Its steps are neither stored nor counted. So training sees the late
+    phase (a training episode of 1000 steps ends near 65%); evaluation always starts
+    plainly. 0: off. MjCoverage-v0 only."""
+    handover_planner: Literal["spiral", "boustrophedon", "greedy"] = "boustrophedon"
+    """The online planner that drives a handed-over episode's first part."""
+    handover_coverage: tuple[float, float] = (0.5, 0.95)
+    """Low and high end of the coverage at which the planner hands over, drawn uniformly
+    per episode; high below the env's coverage_goal."""
     eval_every: int = 10_000
     """Evaluate (and write latest.pt, metrics.csv, curves.png) every this many env steps."""
     eval_episodes: int = 5
@@ -102,6 +115,14 @@ class TrainConfig:
             check_range("train_grid_sizes", g, 8, 500, integer=True)
         if self.train_grid_sizes and self.env_id != mjcov.ENV_ID:
             raise ValueError(f"train_grid_sizes needs env_id={mjcov.ENV_ID!r} (got {self.env_id!r})")
+        check_range("handover_share", self.handover_share, 0.0, 1.0)
+        object.__setattr__(self, "handover_coverage", tuple(self.handover_coverage))
+        if len(self.handover_coverage) != 2 or not (
+                0.0 <= self.handover_coverage[0] <= self.handover_coverage[1] < 1.0):
+            raise ValueError(f"handover_coverage={self.handover_coverage} must be two numbers "
+                             "0 <= low <= high < 1")
+        if self.handover_share and self.env_id != mjcov.ENV_ID:
+            raise ValueError(f"handover_share needs env_id={mjcov.ENV_ID!r} (got {self.env_id!r})")
         check_range("num_threads", self.num_threads, 0, 1024, integer=True)
         if self.change_task and not self.resume:
             raise ValueError("change_task=True needs resume=CHECKPOINT (a run to continue)")

@@ -24,6 +24,7 @@ from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
 from mjcov.config import POLICY_ARGS, TRAINING_ONLY_ARGS, EnvConfig
 from mjcov.gridmix import train_and_eval_envs
+from mjcov.handover import HandoverStart
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
 from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_bytes
 from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult
@@ -60,6 +61,9 @@ class Trainer:
             self.tuner = ThreadTuner(resolve_threads(0))
         self.env, eval_env = train_and_eval_envs(cfg.env_id, env_cfg, cfg.train_grid_sizes,
                                                  env_fn)
+        if cfg.handover_share:
+            self.env = HandoverStart(self.env, cfg.handover_share, cfg.handover_planner,
+                                     cfg.handover_coverage)
         self.scaler = ActionScaler(self.env.action_space)
         self.obs_dim, self.act_dim = int(np.prod(self.env.observation_space.shape)), self.scaler.dim
         self.evaluator = Evaluator(eval_env, self.scaler, cfg.eval_episodes, cfg.eval_max_steps)

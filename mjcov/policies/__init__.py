@@ -36,6 +36,8 @@ PLANNER_NAMES = tuple(PLANNERS)
 """Accepted planner names."""
 KNOWN_MAP_PLANNERS = tuple(name for name, cls in PLANNERS.items() if cls.known_map)
 """Names of the planners that are given the true map."""
+ONLINE_PLANNERS = tuple(name for name, cls in PLANNERS.items() if not cls.known_map)
+"""Names of the planners that see only the robot's own maps."""
 
 
 def make_planner(name: str, seed: int = 0) -> Planner:
@@ -46,5 +48,5 @@ def make_planner(name: str, seed: int = 0) -> Planner:
     return cls(seed=seed) if cls.known_map else cls()
 
 
-__all__ = ["KNOWN_MAP_PLANNERS", "PLANNER_NAMES", "PLANNERS", "MapView", "Planner", "PlannerBase",
-           "ToolGrid", "make_planner"]
+__all__ = ["KNOWN_MAP_PLANNERS", "ONLINE_PLANNERS", "PLANNER_NAMES", "PLANNERS", "MapView",
+           "Planner", "PlannerBase", "ToolGrid", "make_planner"]

@@ -1,0 +1,156 @@
+"""Handover starts: a planner begins a share of the training episodes and hands the robot
+over part-covered (mjcov.handover, CoverageEnv.hand_over, the training run's wiring)."""
+
+import typing
+
+import numpy as np
+import pytest
+
+import mjcov
+from mjcov.config import EnvConfig
+from mjcov.env import CoverageEnv
+from mjcov.gridmix import make_mixed_env
+from mjcov.handover import HandoverStart, coverage_env
+from mjcov.policies import ONLINE_PLANNERS
+from mjcov.runconfig import LEARNING_OPTIONS, TrainConfig
+from mjcov.train import Trainer
+from mjcov.trainutil import make_env
+from toy_envs import QUIET, SMALL, PointGoal
+
+SMALL_MAP = dict(grid_size=20, stall_clock=50)
+"""2 m maps: a planner covers one in a few hundred steps."""
+
+
+def _env(share: float = 1.0, coverage: tuple[float, float] = (0.3, 0.5),
+         planner: str = "boustrophedon", **kwargs: object) -> HandoverStart:
+    cfg = EnvConfig.from_kwargs(**(SMALL_MAP | kwargs))
+    return HandoverStart(make_env(mjcov.ENV_ID, cfg), share, planner, coverage)
+
+
+def test_hands_over_within_the_range_with_fresh_counts():
+    env = _env()
+    base = coverage_env(env)
+    for seed in range(4):
+        obs, info = env.reset(seed=seed)
+        assert info["handover_steps"] > 0
+        assert 0.3 <= info["coverage"] < 0.5 + 0.05  # the step that crossed 0.3 adds a little
+        assert info["steps"] == 0 and info["path_length"] == 0.0 and info["collisions"] == 0
+        assert obs[base.obs_layout["clock"][0]] == 0.0  # the stall count restarted
+        assert np.array_equal(obs, base._obs)  # what the env would observe there
+    env.close()
+
+
+def test_the_time_limit_counts_from_the_handover():
+    env = _env(time_limit_factor=0.2)
+    _, info = env.reset(seed=3)
+    limit = info["max_episode_steps"]
+    assert info["handover_steps"] > limit  # the planner drove past the policy's own limit
+    for k in range(1, limit + 1):
+        *_, terminated, truncated, info = env.step(np.zeros(2, np.float32))
+        assert info["steps"] == k and not terminated
+        assert truncated == (k == limit)
+    env.close()
+
+
+def test_share_zero_is_the_plain_env():
+    env, plain = _env(share=0.0), make_env(mjcov.ENV_ID, EnvConfig.from_kwargs(**SMALL_MAP))
+    for seed in (0, 7):
+        (a, ia), (b, ib) = env.reset(seed=seed), plain.reset(seed=seed)
+        assert np.array_equal(a, b) and "handover_steps" not in ia and ib["steps"] == 0
+    env.close()
+    plain.close()
+
+
+def test_a_share_hands_over_some_episodes_and_replays_by_seed():
+    env = _env(share=0.5, coverage=(0.05, 0.1))
+    first = [env.reset(seed=s) for s in range(10)]
+    assert 0 < sum("handover_steps" in info for _, info in first) < 10
+    for s in reversed(range(10)):  # the same seed: the same start, whatever came before
+        obs, info = env.reset(seed=s)
+        assert np.array_equal(obs, first[s][0])
+        assert info.get("handover_steps") == first[s][1].get("handover_steps")
+    env.close()
+
+
+def test_an_episode_that_ends_on_the_way_starts_again_plainly(monkeypatch):
+    env = _env(share=1.0)
+    base = coverage_env(env)
+    plain, _ = base.reset(seed=5)
+    real_step = base.step
+
+    def flipped(action):
+        obs, r, _, truncated, info = real_step(action)
+        return obs, r, True, truncated, info  # as if the robot left the arena
+
+    monkeypatch.setattr(base, "step", flipped)
+    obs, info = env.reset(seed=5)
+    assert "handover_steps" not in info and info["coverage"] < 0.3
+    assert np.array_equal(obs, plain)
+    env.close()
+
+
+def test_on_a_mix_of_grid_sizes_it_drives_the_env_last_reset():
+    cfg = EnvConfig.from_kwargs(**SMALL_MAP)
+    env = HandoverStart(make_mixed_env(mjcov.ENV_ID, cfg, (20, 16)), 1.0, "greedy", (0.2, 0.3))
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        assert coverage_env(env).config.world.grid_size == (20, 16)[seed % 2]
+        assert info["handover_steps"] > 0 and info["coverage"] >= 0.2
+    env.close()
+
+
+@pytest.mark.parametrize("coverage", [(0.5, 0.99), (0.6, 0.5), (-0.1, 0.5)])
+def test_a_bad_coverage_range_is_refused(coverage):
+    with pytest.raises(ValueError, match=r"handover coverage"):
+        _env(coverage=coverage)
+
+
+def test_needs_a_coverage_env():
+    with pytest.raises(ValueError, match="needs MjCoverage-v0; got PointGoal"):
+        HandoverStart(PointGoal(), 1.0, "greedy", (0.1, 0.2))
+    with pytest.raises(RuntimeError, match=r"reset\(\) before hand_over"):
+        CoverageEnv().hand_over()
+
+
+@pytest.mark.parametrize("over, match", [
+    (dict(handover_share=1.5), "handover_share"),
+    (dict(handover_coverage=(0.5,)), "handover_coverage"),
+    (dict(handover_coverage=(0.5, 1.0)), "handover_coverage"),
+    (dict(handover_share=0.5, env_id="Pendulum-v1"), "handover_share needs env_id"),
+])
+def test_train_config_checks(over, match):
+    with pytest.raises(ValueError, match=match):
+        TrainConfig(**over)
+
+
+def test_the_config_names_the_online_planners_and_resumes_record_it():
+    planner = typing.get_type_hints(TrainConfig)["handover_planner"]
+    assert set(typing.get_args(planner)) == set(ONLINE_PLANNERS)
+    assert {"handover_share", "handover_planner", "handover_coverage"} <= set(LEARNING_OPTIONS)
+
+
+def test_a_training_run_hands_over_and_evaluates_plainly(tmp_path):
+    cfg = TrainConfig(total_steps=60, learning_starts=30, eval_every=60, eval_episodes=1,
+                      eval_max_steps=20, buffer_size=200, out=str(tmp_path),
+                      handover_share=1.0, handover_coverage=(0.1, 0.2), **QUIET)
+    trainer = Trainer(cfg, SMALL, EnvConfig.from_kwargs(**SMALL_MAP, time_limit_factor=0.1),
+                      log=lambda s: None)
+    assert isinstance(trainer.env, HandoverStart)
+    assert not isinstance(trainer.evaluator.env, HandoverStart)
+    result = trainer.run()
+    assert result.step == 60 and trainer.episodes >= 1
+    assert len(trainer.replay) == 60  # the planner's steps were not stored
+
+
+def test_hand_over_restarts_the_stall_count_and_its_clock():
+    env = CoverageEnv(**SMALL_MAP)
+    env.reset(seed=2)
+    for _ in range(10):  # standing still: no new floor after the first step or so
+        obs, *_, info = env.step(np.zeros(2, np.float32))
+    clock = env.obs_layout["clock"][0]
+    assert obs[clock] > 0.1 and info["steps"] == 10
+    obs, info = env.hand_over()
+    assert obs[clock] == 0.0 and info["steps"] == 0 and info["coverage"] > 0
+    *_, info = env.step(np.zeros(2, np.float32))
+    assert env.step(np.zeros(2, np.float32))[0][clock] == pytest.approx(2 / 50)
+    env.close()
