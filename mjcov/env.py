@@ -96,6 +96,8 @@ class CoverageEnv(gym.Env):
     gives the same world and, for the same actions, the same trajectory. The robot starts
     at rest at a random free cell centre with a random heading (with
     ``start_beside_obstacle``, that share of episodes beside a box or wall, facing it).
+    ``hand_over()`` restarts the episode's counts where another driver left the robot
+    (training's handover starts, mjcov.handover).
 
     ## Episode End
     Terminated when coverage >= coverage_goal, when the robot flips (up axis z < 0.5) or
