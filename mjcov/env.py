@@ -232,7 +232,8 @@ class CoverageEnv(gym.Env):
         """Start the episode's counts again from here, for a training episode that another
         driver began (mjcov.handover): steps (so the time limit), path length and contact
         onsets and the stall count restart (the clock reads 0); the world, pose, coverage
-        and maps stay. Returns the observation and info that a reset here would."""
+        and maps stay. Returns the observation and info here (its motion part holds the
+        other driver's velocity and last action)."""
         if self.sim is None:
             raise RuntimeError("call reset() before hand_over()")
         self.steps, self.path_length, self.collisions, self._stalled = 0, 0.0, 0, 0

@@ -20,12 +20,14 @@ import numpy as np
 from mjcov.env import CoverageEnv
 from mjcov.gridmix import GridSizeMix
 from mjcov.planned import PlannerPolicy
+from mjcov.policies import ONLINE_PLANNERS
 
 STEP_FACTOR = 5
 """The planner drives at most this many times the env's time limit before it hands over
 (boustrophedon reaches 95% in about 2.6 times it at grid 40)."""
-RNG_STREAM = 0x68616E64  # "hand": this wrapper's draws never reuse the env's stream
-"""Second word of the seed of a reset's handover draws, ``[seed, RNG_STREAM]``."""
+RNG_STREAM = 0x68616E64
+"""Second word ("hand") of the seed of a reset's handover draws, ``[seed, RNG_STREAM]``:
+a stream apart from the env's own, which draws from ``seed`` alone."""
 
 
 def coverage_env(env: gym.Env) -> CoverageEnv:
@@ -41,10 +43,17 @@ def coverage_env(env: gym.Env) -> CoverageEnv:
 class HandoverStart(gym.Wrapper):
     """A share of resets continue with ``planner`` driving until the coverage reaches a
     goal drawn uniformly from ``coverage`` = (low, high), then return the observation
-    there. The planner stops earlier when it is done or after STEP_FACTOR time limits;
-    an episode that ends while it drives (the robot flipped or left the arena, the
-    physics diverged) is started again plainly, with the same seed. Deterministic given
-    the reset's seed. ``info`` after a handover holds ``handover_steps``."""
+    there. The planner stops earlier, below the range, when it is done or after
+    STEP_FACTOR time limits (none of 40 handovers at grid 40 did); the env's stall and
+    time limits do not apply while it drives. An episode that ends while it drives (the
+    robot flipped or left the arena, the physics diverged) is reset again plainly, with
+    the same seed (without one: a new world). Deterministic given the reset's seed. ``info`` after a handover holds
+    ``handover_steps``.
+
+    The planner steps the CoverageEnv itself, under any wrappers between: use it on
+    ``gym.make``'s env or a GridSizeMix of them, whose wrappers only check. A start beside
+    an obstacle (``start_beside_obstacle``) that is handed over is driven away from, so
+    that curriculum's share becomes p x (1 - share)."""
 
     def __init__(self, env: gym.Env, share: float, planner: str,
                  coverage: tuple[float, float]) -> None:
@@ -56,6 +65,9 @@ class HandoverStart(gym.Wrapper):
                              f"the env's coverage_goal ({goal})")
         if not 0.0 <= share <= 1.0:
             raise ValueError(f"handover share={share} must be in [0, 1]")
+        if planner not in ONLINE_PLANNERS:  # a known-map planner would drive by the truth
+            raise ValueError(f"handover planner={planner!r}; accepted: "
+                             f"{', '.join(ONLINE_PLANNERS)}")
         self.share, self.planner, self.coverage = share, planner, (low, high)
         self._rng = np.random.default_rng(RNG_STREAM)
 

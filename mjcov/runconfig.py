@@ -12,6 +12,7 @@ from typing import Literal
 
 import mjcov
 from mjcov.config import check_range
+from mjcov.policies import ONLINE_PLANNERS
 
 
 INVOCATION_ONLY = ("resume", "change_task")
@@ -63,7 +64,8 @@ class TrainConfig:
     phase (a training episode of 1000 steps ends near 65%); evaluation always starts
     plainly. 0: off. MjCoverage-v0 only."""
     handover_planner: Literal["spiral", "boustrophedon", "greedy"] = "boustrophedon"
-    """The online planner that drives a handed-over episode's first part."""
+    """The online planner (it sees only the robot's own maps) that drives a handed-over
+    episode's first part."""
     handover_coverage: tuple[float, float] = (0.5, 0.95)
     """Low and high end of the coverage at which the planner hands over, drawn uniformly
     per episode; high below the env's coverage_goal."""
@@ -116,6 +118,9 @@ class TrainConfig:
         if self.train_grid_sizes and self.env_id != mjcov.ENV_ID:
             raise ValueError(f"train_grid_sizes needs env_id={mjcov.ENV_ID!r} (got {self.env_id!r})")
         check_range("handover_share", self.handover_share, 0.0, 1.0)
+        if self.handover_planner not in ONLINE_PLANNERS:
+            raise ValueError(f"handover_planner={self.handover_planner!r} must be one of: "
+                             f"{', '.join(ONLINE_PLANNERS)}")
         object.__setattr__(self, "handover_coverage", tuple(self.handover_coverage))
         if len(self.handover_coverage) != 2 or not (
                 0.0 <= self.handover_coverage[0] <= self.handover_coverage[1] < 1.0):

@@ -10,15 +10,18 @@ import mjcov
 from mjcov.config import EnvConfig
 from mjcov.env import CoverageEnv
 from mjcov.gridmix import make_mixed_env
+from mjcov import handover
 from mjcov.handover import HandoverStart, coverage_env
 from mjcov.policies import ONLINE_PLANNERS
 from mjcov.runconfig import LEARNING_OPTIONS, TrainConfig
-from mjcov.train import Trainer
+from mjcov.train import TRAIN_SEEDS, Trainer
 from mjcov.trainutil import make_env
 from toy_envs import QUIET, SMALL, PointGoal
 
 SMALL_MAP = dict(grid_size=20, stall_clock=50)
 """2 m maps: a planner covers one in a few hundred steps."""
+OVERSHOOT = 0.05
+"""Coverage that the step which reaches the handover goal may add past it."""
 
 
 def _env(share: float = 1.0, coverage: tuple[float, float] = (0.3, 0.5),
@@ -33,10 +36,11 @@ def test_hands_over_within_the_range_with_fresh_counts():
     for seed in range(4):
         obs, info = env.reset(seed=seed)
         assert info["handover_steps"] > 0
-        assert 0.3 <= info["coverage"] < 0.5 + 0.05  # the step that crossed 0.3 adds a little
+        assert 0.3 <= info["coverage"] < 0.5 + OVERSHOOT
         assert info["steps"] == 0 and info["path_length"] == 0.0 and info["collisions"] == 0
         assert obs[base.obs_layout["clock"][0]] == 0.0  # the stall count restarted
-        assert np.array_equal(obs, base._obs)  # what the env would observe there
+        a, b, _ = base.obs_layout["maps"]
+        assert obs[a:b].any()  # the maps the robot built on the way
     env.close()
 
 
@@ -133,13 +137,21 @@ def test_a_training_run_hands_over_and_evaluates_plainly(tmp_path):
     cfg = TrainConfig(total_steps=60, learning_starts=30, eval_every=60, eval_episodes=1,
                       eval_max_steps=20, buffer_size=200, out=str(tmp_path),
                       handover_share=1.0, handover_coverage=(0.1, 0.2), **QUIET)
-    trainer = Trainer(cfg, SMALL, EnvConfig.from_kwargs(**SMALL_MAP, time_limit_factor=0.1),
-                      log=lambda s: None)
+    env_cfg = EnvConfig.from_kwargs(**SMALL_MAP, time_limit_factor=0.1)
+    trainer = Trainer(cfg, SMALL, env_cfg, log=lambda s: None)
     assert isinstance(trainer.env, HandoverStart)
     assert not isinstance(trainer.evaluator.env, HandoverStart)
+    # the run's first training episode, reset with the first seed its seed_rng draws
+    first_seed = int(np.random.default_rng([cfg.seed, 1]).integers(*TRAIN_SEEDS,
+                                                                    dtype=np.uint64))
+    alone = HandoverStart(make_env(mjcov.ENV_ID, env_cfg), 1.0, "boustrophedon", (0.1, 0.2))
+    handed, info = alone.reset(seed=first_seed)
+    alone.close()
+    assert info["handover_steps"] > 0
     result = trainer.run()
     assert result.step == 60 and trainer.episodes >= 1
-    assert len(trainer.replay) == 60  # the planner's steps were not stored
+    # the first stored transition starts where the planner handed over
+    assert np.array_equal(trainer.replay.state_dict()["obs"][0], handed)
 
 
 def test_hand_over_restarts_the_stall_count_and_its_clock():
@@ -154,3 +166,33 @@ def test_hand_over_restarts_the_stall_count_and_its_clock():
     *_, info = env.step(np.zeros(2, np.float32))
     assert env.step(np.zeros(2, np.float32))[0][clock] == pytest.approx(2 / 50)
     env.close()
+
+
+def test_the_stall_limit_counts_from_the_handover():
+    env = CoverageEnv(**SMALL_MAP, stall_limit=30)
+    env.reset(seed=4)
+    for _ in range(20):  # at rest from the reset: no new floor
+        *_, truncated, _ = env.step(np.zeros(2, np.float32))
+    assert not truncated
+    env.hand_over()
+    for k in range(1, 31):
+        *_, truncated, info = env.step(np.zeros(2, np.float32))
+        assert truncated == (k == 30) and info["steps"] == k
+    env.close()
+
+
+def test_a_planner_that_runs_out_of_steps_hands_over_below_the_range(monkeypatch):
+    monkeypatch.setattr(handover, "STEP_FACTOR", 0.05)
+    env = _env(coverage=(0.9, 0.95))
+    _, info = env.reset(seed=1)
+    cap = 0.05 * info["max_episode_steps"]
+    assert info["handover_steps"] == int(np.ceil(cap)) and info["coverage"] < 0.9
+    env.close()
+
+
+@pytest.mark.parametrize("planner", ["oracle", "nope"])
+def test_only_an_online_planner_drives(planner):
+    with pytest.raises(ValueError, match=rf"planner='{planner}'"):
+        _env(planner=planner)
+    with pytest.raises(ValueError, match=rf"handover_planner='{planner}'"):
+        TrainConfig(handover_planner=planner)
