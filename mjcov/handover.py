@@ -17,6 +17,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from mjcov.config import check_range
 from mjcov.env import CoverageEnv
 from mjcov.gridmix import GridSizeMix
 from mjcov.planned import PlannerPolicy
@@ -47,8 +48,8 @@ class HandoverStart(gym.Wrapper):
     STEP_FACTOR time limits (none of 40 handovers at grid 40 did); the env's stall and
     time limits do not apply while it drives. An episode that ends while it drives (the
     robot flipped or left the arena, the physics diverged) is reset again plainly, with
-    the same seed (without one: a new world). Deterministic given the reset's seed. ``info`` after a handover holds
-    ``handover_steps``.
+    the same seed (without one: a new world). Deterministic given the reset's seed.
+    ``info`` after a handover holds ``handover_steps``.
 
     The planner steps the CoverageEnv itself, under any wrappers between: use it on
     ``gym.make``'s env or a GridSizeMix of them, whose wrappers only check. A start beside
@@ -63,8 +64,7 @@ class HandoverStart(gym.Wrapper):
         if not 0.0 <= low <= high < goal:
             raise ValueError(f"handover coverage={coverage} must satisfy 0 <= low <= high < "
                              f"the env's coverage_goal ({goal})")
-        if not 0.0 <= share <= 1.0:
-            raise ValueError(f"handover share={share} must be in [0, 1]")
+        check_range("handover_share", share, 0.0, 1.0)
         if planner not in ONLINE_PLANNERS:  # a known-map planner would drive by the truth
             raise ValueError(f"handover planner={planner!r}; accepted: "
                              f"{', '.join(ONLINE_PLANNERS)}")

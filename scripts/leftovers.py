@@ -8,8 +8,8 @@ Each episode is mjcov-eval's (``mjcov.evaluate.run_episode``) on the same map se
 the first step where the coverage reaches --level, the uncovered reachable floor is
 measured: the share of it within --near metres of a box or the arena's wall, how many
 4-connected pieces it is in, and the shares in small pieces (under 10 cells) and in the
-largest piece. Prints one JSON line per
-policy (means over the episodes that reached the level), then a table.
+largest piece. Prints one JSON line per policy (means over the episodes that reached the
+level), then a table.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from mjcov.config import check_range
 from mjcov.evaluate import run_episode
 from mjcov.worldgen import component_labels, dilate_disc
 
-from _episodes import mean, parser, print_rows, run  # beside this script
+from _episodes import means, parser, print_rows, run  # beside this script
 
 FIELDS = ("near_share", "pieces", "small_share", "largest_share")
 """What leftover_stats measures."""
@@ -76,8 +76,8 @@ def episode(job: tuple[str, int, int, float, float]) -> dict[str, Any]:
 def summary(spec: str, eps: list[dict[str, Any]]) -> dict[str, Any]:
     """Means over one policy's episodes that reached the level."""
     got = [e["leftovers"] for e in eps if e["leftovers"] is not None]
-    return {"spec": spec, "episodes": len(eps), "reached": len(got)} | {
-        k: mean(g[k] for g in got) if got else None for k in (*FIELDS, "at_step")}
+    return {"spec": spec, "episodes": len(eps), "reached": len(got)} | means(
+        got, (*FIELDS, "at_step"))  # NaN (JSON null) where none reached it
 
 
 def main() -> None:
@@ -97,11 +97,11 @@ def main() -> None:
     policies, eps = run(ap, episode, per_policy)
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
     print_rows(rows, [("reached", "7d", lambda r: r["reached"]),
-                      ("at step", "7.0f", lambda r: r["at_step"] or 0.0),
-                      ("near %", "6.1f", lambda r: 100 * (r["near_share"] or 0.0)),
-                      ("pieces", "6.1f", lambda r: r["pieces"] or 0.0),
-                      ("small %", "7.1f", lambda r: 100 * (r["small_share"] or 0.0)),
-                      ("largest %", "9.1f", lambda r: 100 * (r["largest_share"] or 0.0))])
+                      ("at step", "7.0f", lambda r: r["at_step"]),
+                      ("near %", "6.1f", lambda r: 100 * r["near_share"]),
+                      ("pieces", "6.1f", lambda r: r["pieces"]),
+                      ("small %", "7.1f", lambda r: 100 * r["small_share"]),
+                      ("largest %", "9.1f", lambda r: 100 * r["largest_share"])])
 
 
 if __name__ == "__main__":
