@@ -12,7 +12,7 @@ from typing import Literal
 
 import mjcov
 from mjcov.config import check_range
-from mjcov.policies import ONLINE_PLANNERS
+from mjcov.handover import DRIVERS
 
 
 INVOCATION_ONLY = ("resume", "change_task")
@@ -63,9 +63,11 @@ class TrainConfig:
     (mjcov.handover). Its steps are neither stored nor counted. So training sees the late
     phase (a training episode of 1000 steps ends near 65%); evaluation always starts
     plainly. 0: off. MjCoverage-v0 only."""
-    handover_planner: Literal["spiral", "boustrophedon", "greedy"] = "boustrophedon"
-    """The online planner (it sees only the robot's own maps) that drives a handed-over
-    episode's first part."""
+    handover_planner: Literal["spiral", "boustrophedon", "greedy", "policy"] = "boustrophedon"
+    """What drives a handed-over episode's first part: an online planner (it sees only the
+    robot's own maps), or "policy", the actor being trained, deterministic as in an
+    evaluation, for at most two time limits (so it hands over the floor it leaves
+    itself)."""
     handover_coverage: tuple[float, float] = (0.5, 0.95)
     """Low and high end of the coverage at which the planner hands over, drawn uniformly
     per episode; high below the env's coverage_goal."""
@@ -118,9 +120,9 @@ class TrainConfig:
         if self.train_grid_sizes and self.env_id != mjcov.ENV_ID:
             raise ValueError(f"train_grid_sizes needs env_id={mjcov.ENV_ID!r} (got {self.env_id!r})")
         check_range("handover_share", self.handover_share, 0.0, 1.0)
-        if self.handover_planner not in ONLINE_PLANNERS:
+        if self.handover_planner not in DRIVERS:
             raise ValueError(f"handover_planner={self.handover_planner!r} must be one of: "
-                             f"{', '.join(ONLINE_PLANNERS)}")
+                             f"{', '.join(DRIVERS)}")
         object.__setattr__(self, "handover_coverage", tuple(self.handover_coverage))
         if len(self.handover_coverage) != 2 or not (
                 0.0 <= self.handover_coverage[0] <= self.handover_coverage[1] < 1.0):

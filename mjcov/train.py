@@ -63,7 +63,8 @@ class Trainer:
                                                  env_fn)
         if cfg.handover_share:
             self.env = HandoverStart(self.env, cfg.handover_share, cfg.handover_planner,
-                                     cfg.handover_coverage)
+                                     cfg.handover_coverage,
+                                     lambda obs: self.scaler.to_env(self.act(obs)))
         self.scaler = ActionScaler(self.env.action_space)
         self.obs_dim, self.act_dim = int(np.prod(self.env.observation_space.shape)), self.scaler.dim
         self.evaluator = Evaluator(eval_env, self.scaler, cfg.eval_episodes, cfg.eval_max_steps)
@@ -79,12 +80,12 @@ class Trainer:
             ExplorationNoise(self.act_dim, td3.exploration_noise, td3.noise_correlation,
                              self.rng),
             StuckBursts(self.act_dim, td3.stuck_steps, td3.burst_steps, self.rng))
-        if td3.stuck_steps:  # does the env report coverage? (a bad setting fails here)
-            self.explore.reset(self.env.reset(seed=0)[1])
         self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
         self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device)
         self.opts = make_optimisers(self.nets, td3)
         self.dtype = obs_dtype(td3, self.device, self.obs_dim)
+        if td3.stuck_steps:  # does the env report coverage? (a bad setting fails here; a
+            self.explore.reset(self.env.reset(seed=0)[1])  # handover may need the actor)
         self.step = self.updates = self.episodes = 0
         self.schedule = first_schedule(cfg.learning_starts)  # (origin, base) of the updates
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls

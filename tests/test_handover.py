@@ -1,6 +1,7 @@
 """Handover starts: a planner begins a share of the training episodes and hands the robot
 over part-covered (mjcov.handover, CoverageEnv.hand_over, the training run's wiring)."""
 
+import dataclasses
 import typing
 
 import numpy as np
@@ -11,7 +12,7 @@ from mjcov.config import EnvConfig
 from mjcov.env import CoverageEnv
 from mjcov.gridmix import make_mixed_env
 from mjcov import handover
-from mjcov.handover import HandoverStart, coverage_env
+from mjcov.handover import DRIVERS, POLICY, POLICY_STEP_FACTOR, HandoverStart, coverage_env
 from mjcov.policies import ONLINE_PLANNERS
 from mjcov.runconfig import LEARNING_OPTIONS, TrainConfig
 from mjcov.train import TRAIN_SEEDS, Trainer
@@ -129,7 +130,7 @@ def test_train_config_checks(over, match):
 
 def test_the_config_names_the_online_planners_and_resumes_record_it():
     planner = typing.get_type_hints(TrainConfig)["handover_planner"]
-    assert set(typing.get_args(planner)) == set(ONLINE_PLANNERS)
+    assert set(typing.get_args(planner)) == set(DRIVERS) == {*ONLINE_PLANNERS, POLICY}
     assert {"handover_share", "handover_planner", "handover_coverage"} <= set(LEARNING_OPTIONS)
 
 
@@ -196,3 +197,47 @@ def test_only_an_online_planner_drives(planner):
         _env(planner=planner)
     with pytest.raises(ValueError, match=rf"handover_planner='{planner}'"):
         TrainConfig(handover_planner=planner)
+
+
+def test_the_policy_drives_on_what_it_observes_and_stops_after_two_time_limits():
+    seen = []
+
+    def forward(obs):  # drives straight on; never reaches the goal on a 2 m map
+        seen.append(obs.copy())
+        return np.array([0.3, 0.3], np.float32)
+
+    cfg = EnvConfig.from_kwargs(**SMALL_MAP, time_limit_factor=0.1)
+    env = HandoverStart(make_env(mjcov.ENV_ID, cfg), 1.0, POLICY, (0.9, 0.95), forward)
+    obs, info = env.reset(seed=3)
+    cap = POLICY_STEP_FACTOR * info["max_episode_steps"]
+    assert info["handover_steps"] == len(seen) == cap and info["coverage"] < 0.9
+    assert info["steps"] == 0 and info["path_length"] == 0.0
+    fresh, _ = CoverageEnv(**SMALL_MAP, time_limit_factor=0.1).reset(seed=3)
+    assert np.array_equal(seen[0], fresh)  # its first look is the reset's observation
+    assert not np.array_equal(obs, fresh)
+    env.close()
+
+
+def test_the_policy_driver_needs_a_policy():
+    with pytest.raises(ValueError, match="planner='policy' needs the policy"):
+        _env(planner=POLICY)
+
+
+def test_a_training_run_hands_over_with_its_own_actor(tmp_path):
+    cfg = TrainConfig(total_steps=40, learning_starts=20, eval_every=40, eval_episodes=1,
+                      eval_max_steps=10, buffer_size=100, out=str(tmp_path / "a"),
+                      handover_share=1.0, handover_planner=POLICY,
+                      handover_coverage=(0.1, 0.2), **QUIET)
+    env_cfg = EnvConfig.from_kwargs(**SMALL_MAP, time_limit_factor=0.1)
+    trainer = Trainer(cfg, SMALL, env_cfg, log=lambda s: None)
+    twin = Trainer(dataclasses.replace(cfg, out=str(tmp_path / "b")), SMALL, env_cfg,
+                   log=lambda s: None)  # the same seed: the same actor
+    first_seed = int(np.random.default_rng([cfg.seed, 1]).integers(*TRAIN_SEEDS,
+                                                                    dtype=np.uint64))
+    alone = HandoverStart(make_env(mjcov.ENV_ID, env_cfg), 1.0, POLICY, (0.1, 0.2),
+                          lambda obs: twin.scaler.to_env(twin.act(obs)))
+    handed, info = alone.reset(seed=first_seed)
+    alone.close()
+    assert info["handover_steps"] > 0
+    trainer.run()
+    assert np.array_equal(trainer.replay.state_dict()["obs"][0], handed)
