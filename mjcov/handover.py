@@ -1,13 +1,14 @@
-"""Training episodes handed over part-covered: a planner drives their first part.
+"""Training episodes handed over part-covered: a driver takes their first part.
 
 An episode of the training's time limit (factor 1, about 1000 steps at grid 40) ends
 near 65% coverage, so a policy trained on such episodes barely sees the late phase that
 fills two thirds of an evaluation episode: a robot on mostly covered floor, looking for
-the last slivers. HandoverStart lets a classical online planner (mjcov.planned), or the
-policy being trained, begin a share of the training episodes and hand the robot over at a coverage drawn per episode,
-with the maps the robot built on the way: the policy still starts from what it sensed
-itself. The planner's steps are neither stored nor counted; the policy's time limit
-counts from the handover (CoverageEnv.hand_over).
+the last slivers. HandoverStart lets a driver begin a share of the training episodes:
+a classical online planner (mjcov.planned), or the policy being trained. It hands the
+robot over at a coverage drawn per episode, with the maps the robot built on the way:
+the policy still starts from what it sensed itself. The driver's steps are neither
+stored nor counted; the policy's time limit counts from the handover
+(CoverageEnv.hand_over).
 """
 
 from __future__ import annotations
@@ -22,21 +23,15 @@ from mjcov.config import check_range
 from mjcov.env import CoverageEnv
 from mjcov.gridmix import GridSizeMix
 from mjcov.planned import PlannerPolicy
-from mjcov.policies import ONLINE_PLANNERS
+from mjcov.policies import HANDOVER_DRIVERS, OWN_POLICY
 
-POLICY = "policy"
-"""The driver name for the policy being trained: it drives deterministically, as in an
-evaluation, so that it hands over the floor its own episodes leave (a planner leaves a
-few large regions, the policy many slivers along boxes: scripts/leftovers.py)."""
-DRIVERS = (*ONLINE_PLANNERS, POLICY)
-"""What may drive a handed-over episode's first part: the planners that see only the
-robot's own maps, or the policy itself."""
 STEP_FACTOR = 5
 """A planner drives at most this many times the env's time limit before it hands over
 (boustrophedon reaches 95% in about 2.6 times it at grid 40)."""
 POLICY_STEP_FACTOR = 2
-"""The policy drives at most this many time limits: an evaluation episode has three, so
-it hands over within the evaluation's late phase even where it stalls short of the goal."""
+"""The policy (never done, and deterministic: where it stalls it stays) drives at most
+this many of the env's time limits: with the recipe's training factor 1 and the
+benchmark's 3, it hands over within the first two thirds of an evaluation episode."""
 RNG_STREAM = 0x68616E64
 """Second word ("hand") of the seed of a reset's handover draws, ``[seed, RNG_STREAM]``:
 a stream apart from the env's own, which draws from ``seed`` alone."""
@@ -64,25 +59,29 @@ class _OwnPolicy:
         """Nothing to bind: the policy sees only the observation."""
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """The policy's action for ``obs``."""
         return self._act(obs)
 
 
 class HandoverStart(gym.Wrapper):
-    """A share of resets continue with ``planner`` driving until the coverage reaches a
-    goal drawn uniformly from ``coverage`` = (low, high), then return the observation
-    there. ``planner`` is one of DRIVERS; for POLICY, ``policy`` maps an observation to
-    the env's action (the trainer's deterministic actor). The driver stops earlier, below
-    the range, when it is done or after STEP_FACTOR time limits (POLICY_STEP_FACTOR for
-    the policy; none of 40 BA* handovers at grid 40 did); the env's stall and
-    time limits do not apply while it drives. An episode that ends while it drives (the
-    robot flipped or left the arena, the physics diverged) is reset again plainly, with
-    the same seed (without one: a new world). Deterministic given the reset's seed.
-    ``info`` after a handover holds ``handover_steps``.
+    """A share of resets continue with a driver until the coverage reaches a goal drawn
+    uniformly from ``coverage`` = (low, high), then return the observation there.
 
-    The planner steps the CoverageEnv itself, under any wrappers between: use it on
+    ``planner`` is one of HANDOVER_DRIVERS. A planner stops earlier, below the range, when
+    it is done or after STEP_FACTOR time limits (none of 40 BA* handovers at grid 40 did).
+    OWN_POLICY drives with ``policy``, which maps an observation to the env's action (the
+    trainer's deterministic actor); it stops only after POLICY_STEP_FACTOR time limits.
+    The env's stall and time limits do not apply while a driver drives. An episode that
+    ends on the way (the robot flipped or left the arena, the physics diverged) is reset
+    again plainly, with the same seed (without one: a new world). Deterministic given the
+    reset's seed (for OWN_POLICY: and the policy's weights). ``info`` after a handover
+    holds ``handover_steps``.
+
+    The driver steps the CoverageEnv itself, under any wrappers between: use it on
     ``gym.make``'s env or a GridSizeMix of them, whose wrappers only check. A start beside
     an obstacle (``start_beside_obstacle``) that is handed over is driven away from, so
-    that curriculum's share becomes p x (1 - share)."""
+    that curriculum's share becomes p x (1 - share). Before a run's learning starts the
+    actor barely moves: its handovers come at the cap, on mostly uncovered floor."""
 
     def __init__(self, env: gym.Env, share: float, planner: str,
                  coverage: tuple[float, float],
@@ -94,10 +93,11 @@ class HandoverStart(gym.Wrapper):
             raise ValueError(f"handover coverage={coverage} must satisfy 0 <= low <= high < "
                              f"the env's coverage_goal ({goal})")
         check_range("handover_share", share, 0.0, 1.0)
-        if planner not in DRIVERS:  # a known-map planner would drive by the truth
-            raise ValueError(f"handover planner={planner!r}; accepted: {', '.join(DRIVERS)}")
-        if planner == POLICY and policy is None:
-            raise ValueError(f"handover planner={POLICY!r} needs the policy to drive")
+        if planner not in HANDOVER_DRIVERS:  # a known-map planner would drive by the truth
+            raise ValueError(f"handover planner={planner!r}; accepted: "
+                             f"{', '.join(HANDOVER_DRIVERS)}")
+        if planner == OWN_POLICY and policy is None:
+            raise ValueError(f"handover planner={OWN_POLICY!r} needs the policy to drive")
         self.share, self.planner, self.coverage = share, planner, (low, high)
         self.policy = policy
         self._rng = np.random.default_rng(RNG_STREAM)
@@ -114,10 +114,12 @@ class HandoverStart(gym.Wrapper):
 
     def _drive(self, obs: np.ndarray, info: dict[str, Any],
                goal: float) -> tuple[np.ndarray, dict[str, Any]] | None:
-        """The planner drives to ``goal``; the handed-over (obs, info), or None if the
+        """The driver drives to ``goal``; the handed-over (obs, info), or None if the
         episode ended on the way."""
         base = coverage_env(self.env)
-        own = self.planner == POLICY
+        own = self.planner == OWN_POLICY
+        if own:
+            assert self.policy is not None  # checked in __init__
         driver = _OwnPolicy(self.policy) if own else PlannerPolicy(self.planner)
         driver.reset(base)
         limit = (POLICY_STEP_FACTOR if own else STEP_FACTOR) * base.max_episode_steps

@@ -12,7 +12,7 @@ from typing import Literal
 
 import mjcov
 from mjcov.config import check_range
-from mjcov.handover import DRIVERS
+from mjcov.policies import HANDOVER_DRIVERS
 
 
 INVOCATION_ONLY = ("resume", "change_task")
@@ -57,7 +57,7 @@ class TrainConfig:
     --grid-size only (given with no sizes on resume: back to --grid-size only). Evaluation
     and the saved policy keep --grid-size. MjCoverage-v0 only."""
     handover_share: float = 0.0
-    """Share of training episodes (0 to 1) that a classical online planner begins: it
+    """Share of training episodes (0 to 1) that a driver (handover_planner) begins: it
     drives from the start to a coverage drawn from handover_coverage, then hands the robot
     and the maps it built to the policy, whose time limit counts from there
     (mjcov.handover). Its steps are neither stored nor counted. So training sees the late
@@ -66,10 +66,11 @@ class TrainConfig:
     handover_planner: Literal["spiral", "boustrophedon", "greedy", "policy"] = "boustrophedon"
     """What drives a handed-over episode's first part: an online planner (it sees only the
     robot's own maps), or "policy", the actor being trained, deterministic as in an
-    evaluation, for at most two time limits (so it hands over the floor it leaves
-    itself)."""
+    evaluation, for at most two of the training env's time limits (so it hands over the
+    floor it leaves itself; with the recipe's factor 1 and the benchmark's 3, within the
+    first two thirds of an evaluation episode)."""
     handover_coverage: tuple[float, float] = (0.5, 0.95)
-    """Low and high end of the coverage at which the planner hands over, drawn uniformly
+    """Low and high end of the coverage at which the driver hands over, drawn uniformly
     per episode; high below the env's coverage_goal."""
     eval_every: int = 10_000
     """Evaluate (and write latest.pt, metrics.csv, curves.png) every this many env steps."""
@@ -120,9 +121,9 @@ class TrainConfig:
         if self.train_grid_sizes and self.env_id != mjcov.ENV_ID:
             raise ValueError(f"train_grid_sizes needs env_id={mjcov.ENV_ID!r} (got {self.env_id!r})")
         check_range("handover_share", self.handover_share, 0.0, 1.0)
-        if self.handover_planner not in DRIVERS:
+        if self.handover_planner not in HANDOVER_DRIVERS:
             raise ValueError(f"handover_planner={self.handover_planner!r} must be one of: "
-                             f"{', '.join(DRIVERS)}")
+                             f"{', '.join(HANDOVER_DRIVERS)}")
         object.__setattr__(self, "handover_coverage", tuple(self.handover_coverage))
         if len(self.handover_coverage) != 2 or not (
                 0.0 <= self.handover_coverage[0] <= self.handover_coverage[1] < 1.0):

@@ -59,12 +59,8 @@ class Trainer:
             torch.set_num_threads(resolve_threads(cfg.num_threads))
         else:
             self.tuner = ThreadTuner(resolve_threads(0))
-        self.env, eval_env = train_and_eval_envs(cfg.env_id, env_cfg, cfg.train_grid_sizes,
-                                                 env_fn)
-        if cfg.handover_share:
-            self.env = HandoverStart(self.env, cfg.handover_share, cfg.handover_planner,
-                                     cfg.handover_coverage,
-                                     lambda obs: self.scaler.to_env(self.act(obs)))
+        plain, eval_env = train_and_eval_envs(cfg.env_id, env_cfg, cfg.train_grid_sizes, env_fn)
+        self.env = self._training_env(plain)
         self.scaler = ActionScaler(self.env.action_space)
         self.obs_dim, self.act_dim = int(np.prod(self.env.observation_space.shape)), self.scaler.dim
         self.evaluator = Evaluator(eval_env, self.scaler, cfg.eval_episodes, cfg.eval_max_steps)
@@ -80,18 +76,27 @@ class Trainer:
             ExplorationNoise(self.act_dim, td3.exploration_noise, td3.noise_correlation,
                              self.rng),
             StuckBursts(self.act_dim, td3.stuck_steps, td3.burst_steps, self.rng))
+        if td3.stuck_steps:  # does the env report coverage? (a bad setting fails here)
+            self.explore.reset(plain.reset(seed=0)[1])
         self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
         self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device)
         self.opts = make_optimisers(self.nets, td3)
         self.dtype = obs_dtype(td3, self.device, self.obs_dim)
-        if td3.stuck_steps:  # does the env report coverage? (a bad setting fails here; a
-            self.explore.reset(self.env.reset(seed=0)[1])  # handover may need the actor)
         self.step = self.updates = self.episodes = 0
         self.schedule = first_schedule(cfg.learning_starts)  # (origin, base) of the updates
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls
         self._since: float | None = None  # perf_counter() at the start of the current one
         self.losses: dict[str, torch.Tensor] = {}
         self._open_run()
+
+    def _training_env(self, env: gym.Env) -> gym.Env:
+        """``env``, with handover starts if asked; their "policy" driver is this run's
+        deterministic actor, looked up each time it drives (so a resumed run's)."""
+        cfg = self.cfg
+        if not cfg.handover_share:
+            return env
+        return HandoverStart(env, cfg.handover_share, cfg.handover_planner,
+                             cfg.handover_coverage, lambda obs: self.scaler.to_env(self.act(obs)))
 
     def _open_run(self) -> None:
         """The run folder, the state a resume restores, the metrics log and config.json."""

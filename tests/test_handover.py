@@ -1,19 +1,20 @@
-"""Handover starts: a planner begins a share of the training episodes and hands the robot
-over part-covered (mjcov.handover, CoverageEnv.hand_over, the training run's wiring)."""
+"""Handover starts: a driver (a planner, or the policy) begins a share of the training
+episodes and hands the robot over part-covered (mjcov.handover, CoverageEnv.hand_over, the training run's wiring)."""
 
 import dataclasses
 import typing
 
 import numpy as np
 import pytest
+import torch
 
 import mjcov
 from mjcov.config import EnvConfig
 from mjcov.env import CoverageEnv
 from mjcov.gridmix import make_mixed_env
 from mjcov import handover
-from mjcov.handover import DRIVERS, POLICY, POLICY_STEP_FACTOR, HandoverStart, coverage_env
-from mjcov.policies import ONLINE_PLANNERS
+from mjcov.handover import POLICY_STEP_FACTOR, HandoverStart, coverage_env
+from mjcov.policies import HANDOVER_DRIVERS, ONLINE_PLANNERS, OWN_POLICY
 from mjcov.runconfig import LEARNING_OPTIONS, TrainConfig
 from mjcov.train import TRAIN_SEEDS, Trainer
 from mjcov.trainutil import make_env
@@ -128,9 +129,10 @@ def test_train_config_checks(over, match):
         TrainConfig(**over)
 
 
-def test_the_config_names_the_online_planners_and_resumes_record_it():
+def test_the_config_names_the_drivers_and_resumes_record_them():
     planner = typing.get_type_hints(TrainConfig)["handover_planner"]
-    assert set(typing.get_args(planner)) == set(DRIVERS) == {*ONLINE_PLANNERS, POLICY}
+    assert set(typing.get_args(planner)) == set(HANDOVER_DRIVERS)
+    assert set(HANDOVER_DRIVERS) - set(ONLINE_PLANNERS) == {OWN_POLICY}
     assert {"handover_share", "handover_planner", "handover_coverage"} <= set(LEARNING_OPTIONS)
 
 
@@ -207,37 +209,54 @@ def test_the_policy_drives_on_what_it_observes_and_stops_after_two_time_limits()
         return np.array([0.3, 0.3], np.float32)
 
     cfg = EnvConfig.from_kwargs(**SMALL_MAP, time_limit_factor=0.1)
-    env = HandoverStart(make_env(mjcov.ENV_ID, cfg), 1.0, POLICY, (0.9, 0.95), forward)
+    env = HandoverStart(make_env(mjcov.ENV_ID, cfg), 1.0, OWN_POLICY, (0.9, 0.95), forward)
     obs, info = env.reset(seed=3)
     cap = POLICY_STEP_FACTOR * info["max_episode_steps"]
     assert info["handover_steps"] == len(seen) == cap and info["coverage"] < 0.9
     assert info["steps"] == 0 and info["path_length"] == 0.0
-    fresh, _ = CoverageEnv(**SMALL_MAP, time_limit_factor=0.1).reset(seed=3)
+    plain = CoverageEnv(**SMALL_MAP, time_limit_factor=0.1)
+    fresh, fresh_info = plain.reset(seed=3)
     assert np.array_equal(seen[0], fresh)  # its first look is the reset's observation
-    assert not np.array_equal(obs, fresh)
+    assert not np.array_equal(seen[1], seen[0])  # then what its steps show it
+    assert info["coverage"] > fresh_info["coverage"]
     env.close()
+    plain.close()
 
 
 def test_the_policy_driver_needs_a_policy():
     with pytest.raises(ValueError, match="planner='policy' needs the policy"):
-        _env(planner=POLICY)
+        _env(planner=OWN_POLICY)
 
 
 def test_a_training_run_hands_over_with_its_own_actor(tmp_path):
     cfg = TrainConfig(total_steps=40, learning_starts=20, eval_every=40, eval_episodes=1,
                       eval_max_steps=10, buffer_size=100, out=str(tmp_path / "a"),
-                      handover_share=1.0, handover_planner=POLICY,
+                      handover_share=1.0, handover_planner=OWN_POLICY,
                       handover_coverage=(0.1, 0.2), **QUIET)
     env_cfg = EnvConfig.from_kwargs(**SMALL_MAP, time_limit_factor=0.1)
     trainer = Trainer(cfg, SMALL, env_cfg, log=lambda s: None)
     twin = Trainer(dataclasses.replace(cfg, out=str(tmp_path / "b")), SMALL, env_cfg,
-                   log=lambda s: None)  # the same seed: the same actor
+                   log=lambda s: None)  # the same seed: the same actor, until it learns
+
+    def driven_by(run: Trainer, seed: int) -> tuple[np.ndarray, dict]:
+        alone = HandoverStart(make_env(mjcov.ENV_ID, env_cfg), 1.0, OWN_POLICY, (0.1, 0.2),
+                              lambda obs: run.scaler.to_env(run.act(obs)))
+        try:
+            return alone.reset(seed=seed)
+        finally:
+            alone.close()
+
     first_seed = int(np.random.default_rng([cfg.seed, 1]).integers(*TRAIN_SEEDS,
                                                                     dtype=np.uint64))
-    alone = HandoverStart(make_env(mjcov.ENV_ID, env_cfg), 1.0, POLICY, (0.1, 0.2),
-                          lambda obs: twin.scaler.to_env(twin.act(obs)))
-    handed, info = alone.reset(seed=first_seed)
-    alone.close()
+    handed, info = driven_by(twin, first_seed)
     assert info["handover_steps"] > 0
     trainer.run()
     assert np.array_equal(trainer.replay.state_dict()["obs"][0], handed)
+    with torch.no_grad():  # the trained actor, changed so that it drives: its own handover
+        trainer.nets.actor.head.bias.fill_(0.5)
+    obs, _ = trainer.env.reset(seed=first_seed)
+    assert np.array_equal(obs, driven_by(trainer, first_seed)[0])
+    assert not np.array_equal(obs, handed)
+    for run in (trainer, twin):
+        run.env.close()
+        run.evaluator.env.close()

@@ -38,6 +38,12 @@ KNOWN_MAP_PLANNERS = tuple(name for name, cls in PLANNERS.items() if cls.known_m
 """Names of the planners that are given the true map."""
 ONLINE_PLANNERS = tuple(name for name, cls in PLANNERS.items() if not cls.known_map)
 """Names of the planners that see only the robot's own maps."""
+OWN_POLICY = "policy"
+"""The handover driver that is the policy being trained (mjcov.handover)."""
+HANDOVER_DRIVERS = (*ONLINE_PLANNERS, OWN_POLICY)
+"""What may drive a training episode's first part before it is handed over: a planner
+that sees only the robot's own maps, or the policy itself (a known-map planner would
+drive by the true map)."""
 
 
 def make_planner(name: str, seed: int = 0) -> Planner:
@@ -48,5 +54,6 @@ def make_planner(name: str, seed: int = 0) -> Planner:
     return cls(seed=seed) if cls.known_map else cls()
 
 
-__all__ = ["KNOWN_MAP_PLANNERS", "ONLINE_PLANNERS", "PLANNER_NAMES", "PLANNERS", "MapView",
-           "Planner", "PlannerBase", "ToolGrid", "make_planner"]
+__all__ = ["HANDOVER_DRIVERS", "KNOWN_MAP_PLANNERS", "ONLINE_PLANNERS", "OWN_POLICY",
+           "PLANNER_NAMES", "PLANNERS", "MapView", "Planner", "PlannerBase", "ToolGrid",
+           "make_planner"]
