@@ -76,7 +76,9 @@
 # nineteenth: --train-grid-sizes 40 40 100 with --resume from the shipped run at 700k;
 # --compass --compass-route --stall-clock 100 with SEED=1 MAPS=6, and that with
 # --n-step 3 (STEPS=700000) or --collision-onset-penalty 3.0 (STEPS=300000, resumed to 500k);
-# twenty-fourth: --handover-share 0.5 with --resume from the clock runs at 700k to 900k).
+# twenty-fourth: --handover-share 0.5 with --resume from the clock runs at 700k to 900k;
+# twenty-fifth, each the same resume: --handover-share 0.5 --handover-planner policy;
+# --change-task --frontier-weight 2.0; --actor-lr 1e-4 --critic-lr 1e-4).
 # Further arguments go to mjcov-train after these (a later flag wins), e.g.
 #   OUT=runs/td3-ou-s0 scripts/train_reference.sh --exploration-noise 0.3 --noise-correlation 0.9
 # The body is one { ...; exit; } block: bash reads all of it before it runs any, so an
