@@ -99,7 +99,10 @@ class HandoverStart(gym.Wrapper):
         if planner == OWN_POLICY and policy is None:
             raise ValueError(f"handover planner={OWN_POLICY!r} needs the policy to drive")
         self.share, self.planner, self.coverage = share, planner, (low, high)
-        self.policy = policy
+        if planner == OWN_POLICY:  # the driver, and how many time limits it may drive
+            self._driver, self._step_factor = lambda: _OwnPolicy(policy), POLICY_STEP_FACTOR
+        else:
+            self._driver, self._step_factor = lambda: PlannerPolicy(planner), STEP_FACTOR
         self._rng = np.random.default_rng(RNG_STREAM)
 
     def reset(self, *, seed: int | None = None,
@@ -117,12 +120,9 @@ class HandoverStart(gym.Wrapper):
         """The driver drives to ``goal``; the handed-over (obs, info), or None if the
         episode ended on the way."""
         base = coverage_env(self.env)
-        own = self.planner == OWN_POLICY
-        if own:
-            assert self.policy is not None  # checked in __init__
-        driver = _OwnPolicy(self.policy) if own else PlannerPolicy(self.planner)
+        driver = self._driver()
         driver.reset(base)
-        limit = (POLICY_STEP_FACTOR if own else STEP_FACTOR) * base.max_episode_steps
+        limit = self._step_factor * base.max_episode_steps
         steps = 0
         while info["coverage"] < goal and steps < limit:
             action = driver.act(obs, info)

@@ -1,5 +1,5 @@
-"""What the per-episode scripts (border_at_end.py, compass_agreement.py, noisy_actions.py,
-where_it_stops.py) share: their command line of policies, map seeds, grid size and
+"""What the per-episode scripts (border_at_end.py, compass_agreement.py, escape.py,
+leftovers.py, noisy_actions.py, where_it_stops.py) share: their command line of policies, map seeds, grid size and
 workers, the episodes it asks for, the averages over them, and how they print them."""
 
 from __future__ import annotations
@@ -27,18 +27,23 @@ def parser(doc: str, policies_help: str, seeds: str, workers: int) -> argparse.A
 
 
 def run(ap: argparse.ArgumentParser, episode: Callable[[tuple], dict[str, Any]],
-        per_policy: Callable[[str], tuple] = lambda spec: ()) -> tuple[list[str], list[dict]]:
-    """The policies (each once) and ``episode((spec, grid, seed, *per_policy(spec)))`` for
-    each policy and seed, in order. A bad value, spec or checkpoint (ValueError, OSError,
-    from ``per_policy`` before any episode too) exits with one line and status 2."""
+        per_policy: Callable[[str], tuple] = lambda spec: (),
+        shared: Callable[[argparse.Namespace], tuple] = lambda args: (),
+        ) -> tuple[list[str], list[dict]]:
+    """The policies (each once) and ``episode((spec, grid, seed, *shared(args),
+    *per_policy(spec)))`` for each policy and seed, in order: ``shared`` reads (and
+    checks) the script's own arguments once. A bad value, spec or checkpoint (ValueError,
+    OSError, from ``shared`` or ``per_policy`` before any episode too) exits with one line
+    and status 2."""
     args = ap.parse_args()
     try:
         seeds = parse_seeds(args.seeds)
         check_range("grid_size", args.grid_size, 8, 500, integer=True)
         check_range("workers", args.workers, 1, 256, integer=True)
+        common = shared(args)
         policies = list(dict.fromkeys(args.policies))
         extra = {p: per_policy(p) for p in policies}
-        jobs = [(p, args.grid_size, s, *extra[p]) for p in policies for s in seeds]
+        jobs = [(p, args.grid_size, s, *common, *extra[p]) for p in policies for s in seeds]
         return policies, list(map_local(episode, jobs, args.workers, ordered=True))
     except (ValueError, OSError) as e:  # PolicyError is a ValueError
         ap.exit(2, f"{ap.prog}: {e}\n")

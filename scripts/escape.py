@@ -54,13 +54,12 @@ def main() -> None:
                 seeds="1000-1049", workers=2)
     ap.add_argument("--steps", type=int, default=100,
                     help="env steps per episode (1-100000; 100: 10 s)")
-    steps = ap.parse_known_args()[0].steps
 
-    def per_policy(spec: str) -> tuple[int]:
-        check_range("steps", steps, 1, 100_000, integer=True)
-        return (steps,)
+    def steps(args: Any) -> tuple[int]:
+        check_range("steps", args.steps, 1, 100_000, integer=True)
+        return (args.steps,)
 
-    policies, eps = run(ap, episode, per_policy)
+    policies, eps = run(ap, episode, shared=steps)
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
     print_rows(rows, [("touching", "8.1f", lambda r: r["contact_steps"]),
                       ("contacts", "8.2f", lambda r: r["collisions"]),

@@ -87,14 +87,13 @@ def main() -> None:
                     help="coverage at which the leftovers are measured (0.01-0.99)")
     ap.add_argument("--near", type=float, default=0.3,
                     help="metres from a box or wall that count as along it (0-2)")
-    known = ap.parse_known_args()[0]
 
-    def per_policy(spec: str) -> tuple[float, float]:
-        check_range("level", known.level, 0.01, 0.99)
-        check_range("near", known.near, 0.0, 2.0)
-        return known.level, known.near
+    def level_and_near(args: Any) -> tuple[float, float]:
+        check_range("level", args.level, 0.01, 0.99)
+        check_range("near", args.near, 0.0, 2.0)
+        return args.level, args.near
 
-    policies, eps = run(ap, episode, per_policy)
+    policies, eps = run(ap, episode, shared=level_and_near)
     rows = [summary(p, [e for e in eps if e["spec"] == p]) for p in policies]
     print_rows(rows, [("reached", "7d", lambda r: r["reached"]),
                       ("at step", "7.0f", lambda r: r["at_step"]),

@@ -59,8 +59,7 @@ def main() -> None:
                 seeds="1000-1049", workers=2)
     ap.add_argument("--sigmas", type=float, nargs="+", default=[0.0, 0.1, 0.3],
                     help="standard deviations of the noise on each action (0-2; 0: none)")
-    sigmas = ap.parse_known_args()[0].sigmas
-    _, per_map = run(ap, episodes, lambda spec: (checked(sigmas),))
+    _, per_map = run(ap, episodes, shared=lambda args: (checked(args.sigmas),))
     eps = [e for map_eps in per_map for e in map_eps]
     runs = dict.fromkeys((e["spec"], e["sigma"]) for e in eps)  # in the order they ran
     rows = [summary(p, s, [e for e in eps if (e["spec"], e["sigma"]) == (p, s)])

@@ -1,5 +1,6 @@
 """Handover starts: a driver (a planner, or the policy) begins a share of the training
-episodes and hands the robot over part-covered (mjcov.handover, CoverageEnv.hand_over, the training run's wiring)."""
+episodes and hands the robot over part-covered (mjcov.handover, CoverageEnv.hand_over,
+the training run's wiring)."""
 
 import dataclasses
 import typing
