@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple
 
@@ -201,6 +201,20 @@ def polyak_update(target: Iterable[torch.Tensor], online: Iterable[torch.Tensor]
                   tau: float) -> None:
     """target <- target + tau * (online - target), in place, for each pair of tensors."""
     torch._foreach_lerp_(list(target), list(online), tau)
+
+
+@torch.no_grad()
+def mean_state(states: Sequence[Mapping[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    """The parameter-wise mean of state dicts of one network (weight averaging over
+    checkpoints, as Polyak averaging over updates); ValueError if they do not match."""
+    if not states:
+        raise ValueError("mean_state needs at least one state dict")
+    first = states[0]
+    for i, s in enumerate(states[1:], 1):
+        if s.keys() != first.keys() or any(s[k].shape != first[k].shape for k in first):
+            raise ValueError(f"state dict {i} does not match state dict 0 (keys or shapes)")
+    return {k: torch.stack([s[k].float() for s in states]).mean(0).to(first[k].dtype)
+            for k in first}
 
 
 @contextlib.contextmanager
