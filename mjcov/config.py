@@ -233,6 +233,12 @@ class EnvConfig:
         return cls(world=WorldConfig(**groups["world"]), reward=RewardConfig(**groups["reward"]),
                    **groups["env"])
 
+    @staticmethod
+    def with_defaults(saved: dict[str, Any]) -> dict[str, Any]:
+        """Saved env arguments (a checkpoint's) with every argument added since they were
+        written at its default: the value that run had."""
+        return EnvConfig().to_kwargs() | dict(saved)
+
     def for_evaluation(self) -> "EnvConfig":
         """This config with the TRAINING_ONLY_ARGS at their defaults: the task as evaluated."""
         defaults = EnvConfig().to_kwargs()

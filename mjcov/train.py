@@ -261,9 +261,8 @@ class Trainer:
     def _restore(self, path: str) -> int:
         """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
         ckpt = checkpoint.load(path)
-        # an env argument added since the checkpoint was written ran at its default there
         if self.cfg.env_id == mjcov.ENV_ID:
-            ckpt["env_kwargs"] = EnvConfig().to_kwargs() | dict(ckpt["env_kwargs"])
+            ckpt["env_kwargs"] = EnvConfig.with_defaults(ckpt["env_kwargs"])
         checkpoint.check_compatible(ckpt, path, env_id=self.cfg.env_id,
                                     env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
                                     act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),

@@ -29,8 +29,7 @@ the networks' shape)."""
 
 def _check_same_run(path: str, ck: dict, first_path: str, first: dict) -> None:
     """CheckpointError naming the first thing in which ``ck`` differs from ``first``."""
-    # a setting left out reads as its default (a checkpoint saved before it existed)
-    env = [EnvConfig().to_kwargs() | dict(c["env_kwargs"]) for c in (ck, first)]
+    env = [EnvConfig.with_defaults(c["env_kwargs"]) for c in (ck, first)]
     differ = [k for k in MATCHING if checkpoint.plain(ck[k]) != checkpoint.plain(first[k])]
     differ += [f"env setting {k}" for k in checkpoint.differences(*env)]
     differ += [f"network {k}" for k in checkpoint.differences(
