@@ -31,6 +31,8 @@ def _check_same_run(path: str, ck: dict, first_path: str, first: dict) -> None:
     """CheckpointError naming the first thing in which ``ck`` differs from ``first``."""
     env = [EnvConfig.with_defaults(c["env_kwargs"]) for c in (ck, first)]
     differ = [k for k in MATCHING if checkpoint.plain(ck[k]) != checkpoint.plain(first[k])]
+    seeds = [c.get("train_config", {}).get("seed") for c in (ck, first)]
+    differ += ["training seed"] if seeds[0] != seeds[1] else []  # other seeds: other optima
     differ += [f"env setting {k}" for k in checkpoint.differences(*env)]
     differ += [f"network {k}" for k in checkpoint.differences(
         ck["td3_config"], first["td3_config"], checkpoint.SHAPE_FIELDS)]

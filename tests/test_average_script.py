@@ -71,7 +71,12 @@ def test_bad_sources_get_one_line_errors(tmp_path, capsys) -> None:
     src = _sources(tmp_path, 2)
     other = str(write_policy(tmp_path / "other.pt", {"grid_size": 20}))
     out = str(tmp_path / "out.pt")
+    seed1 = checkpoint.load(src[1])  # another training seed of the same recipe
+    seed1["train_config"] = {"seed": 1}
+    seeded = str(checkpoint.save(tmp_path / "seed1.pt",
+                                 {k: v for k, v in seed1.items() if not k.startswith("format")}))
     cases = [([*src, other, out], f"{other}: env setting grid_size differs"),
+             ([src[0], seeded, out], "seed1.pt: training seed differs"),
              ([src[0], str(tmp_path / "gone.pt"), out], "gone.pt: no such checkpoint"),
              ([*src, out, "--net", "actor_target"], "has no actor_target")]
     for argv, named in cases:
