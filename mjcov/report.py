@@ -177,6 +177,12 @@ def runs_markdown(records: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+LINE_STYLES = ("-", "--", ":", "-.")
+"""The coverage plot's line styles, one per ten policies (matplotlib has ten colours)."""
+LEGEND_INSIDE = 10
+"""Most policies per panel whose legend goes inside the coverage plot's panel."""
+LEGEND_ROW_INCHES = 0.17
+"""Height of one x-small legend row: a longer legend, beside the panel, sets the height."""
 CURVE_AXES = {"length": (2, "path length (m)"), "steps": (0, "env steps")}
 """x axis of a coverage plot: (column of an episode's curve points, axis label)."""
 
@@ -231,16 +237,21 @@ def plot_coverage(records: list[dict[str, Any]], path: Path,
 
     col, xlabel = CURVE_AXES[x]
     grids = sorted({r["grid_size"] for r in records})
-    fig, axes = plt.subplots(1, len(grids), figsize=(6 * len(grids), 4.5), squeeze=False)
+    most = max(Counter(g for g, _ in group(records)).values())
+    outside = most > LEGEND_INSIDE  # a long legend goes beside the panel, the figure grows
+    fig, axes = plt.subplots(1, len(grids), squeeze=False, figsize=(
+        (6 + 4 * outside) * len(grids), max(4.5, LEGEND_ROW_INCHES * most * outside)))
     for ax, grid in zip(axes[0], grids):
-        for (g, policy), rs in group(records).items():
-            if g != grid:
-                continue
-            xs, ys = mean_coverage_curve(rs, col)
-            ax.plot(xs, 100 * ys, label=policy)
+        rows = [(policy, rs) for (g, policy), rs in group(records).items() if g == grid]
+        for i, (policy, rs) in enumerate(rows):
+            xs, ys = mean_coverage_curve(rs, col)  # past ten colours, the next line style
+            ax.plot(xs, 100 * ys, label=policy, linestyle=LINE_STYLES[i // 10 % len(LINE_STYLES)])
         ax.set(title=f"grid {grid}", xlabel=xlabel, ylabel="coverage (%)", ylim=(0, 101))
         ax.grid(alpha=0.3)
-        ax.legend()
+        if outside:
+            ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        else:
+            ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

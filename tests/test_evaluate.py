@@ -1,6 +1,7 @@
 """mjcov-eval: seeds, intervals, records, tables, the CLI, and the Ray backend."""
 
 import json
+import warnings
 import subprocess
 import sys
 from types import SimpleNamespace
@@ -10,8 +11,8 @@ import pytest
 from mjcov import evaluate
 from mjcov.evaluate import EPISODE_FIELDS, EvalConfig, parse_seeds, run_all, run_episode
 from mjcov.metrics import STOP_WINDOW, stopped_mask, stopped_steps
-from mjcov.report import (mean_ci, mean_coverage_curve, results_markdown, runs_markdown,
-                          steps_markdown)
+from mjcov.report import (mean_ci, mean_coverage_curve, plot_coverage, results_markdown,
+                          runs_markdown, steps_markdown)
 
 
 def test_parse_seeds():
@@ -179,6 +180,18 @@ def test_two_evaluations_cannot_write_one_folder(tmp_path):
         with pytest.raises(ValueError, match="another mjcov-eval is writing there"):
             run_all(cfg, save=tmp_path / "results.json")
     assert len(run_all(cfg, save=tmp_path / "results.json")) == 1  # free again
+
+
+@pytest.mark.parametrize("n", [3, 40])
+def test_coverage_plot_fits_every_legend(tmp_path, n):
+    """Forty checkpoints in one folder (a sweep): the legend goes beside the panel, and
+    matplotlib does not give up on the layout (its warning is an error here)."""
+    base = {"grid_size": 40, "policy": "td3", "curve": [[0, 0.0, 0.0], [10, 0.5, 1.0]]}
+    records = [dict(base, spec=f"td3:runs/a/checkpoints/step-{i}.pt") for i in range(n)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plot_coverage(records, tmp_path / "c.png")
+    assert (tmp_path / "c.png").stat().st_size > 0
 
 
 def test_two_checkpoints_with_one_label_get_two_rows():
