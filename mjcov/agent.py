@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import copy
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, Literal, NamedTuple
 
 import torch
@@ -28,6 +28,10 @@ class TD3Config:
     """td3: twin critics, target smoothing, delayed actor; ddpg: one critic, none of those."""
     hidden_sizes: tuple[int, ...] = (256, 256)
     """Widths of the ReLU hidden layers of the actor and of each critic."""
+    critic_layer_norm: bool = False
+    """Layer normalisation before each ReLU of the critics (per head, learned gain and
+    offset; Ball et al. 2023, Nauman et al. 2024: it bounds Q's growth off the data);
+    the actor is unchanged, so policy files are the same either way."""
     actor_lr: float = 3e-4
     """Adam learning rate of the actor."""
     critic_lr: float = 3e-4
@@ -98,6 +102,12 @@ class TD3Config:
         if self.obs_matmul not in ("auto", "float32", "bfloat16"):
             raise ValueError(f"obs_matmul={self.obs_matmul!r} must be one of: "
                              "auto, float32, bfloat16")
+
+    @staticmethod
+    def with_defaults(saved: dict[str, Any]) -> dict[str, Any]:
+        """Saved settings (a checkpoint's) with every field added since they were written at
+        its default: the value that run had."""
+        return asdict(TD3Config()) | dict(saved)
 
     @property
     def num_critics(self) -> int:
@@ -176,7 +186,8 @@ def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
     """Fresh online networks and targets that start as exact copies."""
     hidden, dtype = tuple(cfg.hidden_sizes), obs_dtype(cfg, device, obs_dim)
     actor = Actor(obs_dim, act_dim, hidden, cfg.actor_init_scale, dtype).to(device)
-    critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics, dtype).to(device)
+    critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics, dtype,
+                     cfg.critic_layer_norm).to(device)
     actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
     actor_target.requires_grad_(False)
     critic_target.requires_grad_(False)

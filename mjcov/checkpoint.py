@@ -24,7 +24,7 @@ FORMAT_VERSION = 1
 REQUIRED_KEYS = ("mjcov_version", "env_id", "env_kwargs", "obs_dim", "act_dim", "obs_layout",
                  "td3_config", "networks", "optimisers", "counters", "rng")
 """Keys every version-1 checkpoint holds besides the format marker and version."""
-SHAPE_FIELDS = ("algo", "hidden_sizes")
+SHAPE_FIELDS = ("algo", "hidden_sizes", "critic_layer_norm")
 """TD3Config fields that decide the networks' shapes: they must match to resume."""
 
 

@@ -73,11 +73,12 @@ class Critics(nn.Module):
 
     The first layer of all heads is one matmul over the observation (split from the small
     action part, so the actor's gradient never touches the big obs weights); the other
-    layers are one ``torch.baddbmm`` each. ``forward`` returns Q of shape (heads, batch).
+    layers are one ``torch.baddbmm`` each. ``layer_norm``: each hidden layer is normalised
+    (with a learned gain and offset per head) before its ReLU. ``forward`` returns Q of shape (heads, batch).
     """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], num: int,
-                 dtype: torch.dtype = torch.float32) -> None:
+                 dtype: torch.dtype = torch.float32, layer_norm: bool = False) -> None:
         super().__init__()
         self.num, self.width = num, hidden[0]
         bound = 1.0 / math.sqrt(obs_dim + act_dim)  # nn.Linear's default init
@@ -90,6 +91,11 @@ class Critics(nn.Module):
             w = torch.empty(num, fan_in, fan_out).uniform_(-bound, bound)
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(torch.empty(num, 1, fan_out).uniform_(-bound, bound)))
+        # Layer norm's learned gain and offset, per head and hidden layer (none: no norm).
+        self.norm_gains = nn.ParameterList(
+            [nn.Parameter(torch.ones(num, 1, h)) for h in hidden] if layer_norm else [])
+        self.norm_offsets = nn.ParameterList(
+            [nn.Parameter(torch.zeros(num, 1, h)) for h in hidden] if layer_norm else [])
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor,
                 heads: int | None = None) -> torch.Tensor:
@@ -97,9 +103,17 @@ class Critics(nn.Module):
         k = self.num if heads is None else heads
         rows = k * self.width
         x = self.obs_layer(obs, rows) + self.act_layer(action, rows)
-        x = x.relu().view(-1, k, self.width).transpose(0, 1)  # (heads, batch, width)
+        x = self._activate(x.view(-1, k, self.width).transpose(0, 1), 0, k)  # (heads, batch, w)
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             x = torch.baddbmm(_rows(b, k), x, _rows(w, k))
             if i < len(self.weights) - 1:
-                x = x.relu()
+                x = self._activate(x, i + 1, k)
         return x.squeeze(-1)
+
+    def _activate(self, x: torch.Tensor, layer: int, heads: int) -> torch.Tensor:
+        """ReLU of hidden layer ``layer`` (heads, batch, width), layer-normed first if asked."""
+        if self.norm_gains:
+            x = nn.functional.layer_norm(x, x.shape[-1:])
+            x = torch.addcmul(_rows(self.norm_offsets[layer], heads), x,
+                              _rows(self.norm_gains[layer], heads))
+        return x.relu()

@@ -263,6 +263,7 @@ class Trainer:
         ckpt = checkpoint.load(path)
         if self.cfg.env_id == mjcov.ENV_ID:
             ckpt["env_kwargs"] = EnvConfig.with_defaults(ckpt["env_kwargs"])
+        ckpt["td3_config"] = TD3Config.with_defaults(ckpt["td3_config"])
         checkpoint.check_compatible(ckpt, path, env_id=self.cfg.env_id,
                                     env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
                                     act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),

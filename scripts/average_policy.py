@@ -19,7 +19,7 @@ import argparse
 import sys
 
 from mjcov import checkpoint
-from mjcov.agent import mean_state
+from mjcov.agent import TD3Config, mean_state
 from mjcov.config import EnvConfig
 
 MATCHING = ("env_id", "obs_dim", "act_dim", "obs_layout")
@@ -30,12 +30,12 @@ the networks' shape)."""
 def _check_same_run(path: str, ck: dict, first_path: str, first: dict) -> None:
     """CheckpointError naming the first thing in which ``ck`` differs from ``first``."""
     env = [EnvConfig.with_defaults(c["env_kwargs"]) for c in (ck, first)]
+    nets = [TD3Config.with_defaults(c["td3_config"]) for c in (ck, first)]
     differ = [k for k in MATCHING if checkpoint.plain(ck[k]) != checkpoint.plain(first[k])]
     seeds = [c.get("train_config", {}).get("seed") for c in (ck, first)]
     differ += ["training seed"] if seeds[0] != seeds[1] else []  # other seeds: other optima
     differ += [f"env setting {k}" for k in checkpoint.differences(*env)]
-    differ += [f"network {k}" for k in checkpoint.differences(
-        ck["td3_config"], first["td3_config"], checkpoint.SHAPE_FIELDS)]
+    differ += [f"network {k}" for k in checkpoint.differences(*nets, checkpoint.SHAPE_FIELDS)]
     if differ:
         raise checkpoint.CheckpointError(f"{path}: {differ[0]} differs from {first_path}'s: "
                                          "only checkpoints of one run can be averaged")

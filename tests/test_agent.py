@@ -173,6 +173,40 @@ def test_critic_heads_are_independent_and_q1_is_head_zero() -> None:
     assert not torch.allclose(critic(obs, act)[1], q[1])
 
 
+def test_layer_normed_critic_heads_are_normed_mlps_of_their_own() -> None:
+    """Each head is LN-ReLU MLP: layer_norm(x) * gain + offset before every ReLU."""
+    torch.manual_seed(0)
+    critic = Critics(OBS, ACT, (8, 8), num=2, layer_norm=True)
+    with torch.no_grad():
+        for g, o in zip(critic.norm_gains, critic.norm_offsets):
+            g.uniform_(0.5, 2.0), o.uniform_(-1.0, 1.0)  # not the identity they start as
+    obs, act = torch.randn(5, OBS), torch.randn(5, ACT)
+    q = critic(obs, act)
+    for h in range(2):
+        cols = slice(8 * h, 8 * h + 8)
+        x = obs @ critic.obs_layer.weight[:, cols] + act @ critic.act_layer.weight[:, cols]
+        x = x + critic.act_layer.bias[cols]
+        for i, (w, b) in enumerate(zip(critic.weights, critic.biases)):
+            mean, var = x.mean(-1, keepdim=True), x.var(-1, unbiased=False, keepdim=True)
+            x = (x - mean) / torch.sqrt(var + 1e-5) * critic.norm_gains[i][h]
+            x = (x + critic.norm_offsets[i][h]).relu() @ w[h] + b[h]
+        torch.testing.assert_close(q[h], x.squeeze(-1))
+    torch.testing.assert_close(critic(obs, act, heads=1)[0], q[0])
+    plain = Critics(OBS, ACT, (8, 8), num=2)
+    plain.load_state_dict({k: v for k, v in critic.state_dict().items() if "norm" not in k})
+    assert not torch.allclose(plain(obs, act), q)  # the norm is not a no-op
+
+
+def test_critic_layer_norm_leaves_the_actor_and_trains() -> None:
+    cfg = TD3Config(critic_layer_norm=True, policy_delay=1)
+    nets, opts = setup(cfg)
+    plain = make_networks(OBS, ACT, TD3Config())
+    assert nets.actor.state_dict().keys() == plain.actor.state_dict().keys()
+    before = copy.deepcopy(nets.critic.norm_gains[0])
+    td3_update(nets, opts, batch(), step=1, cfg=cfg)
+    assert not torch.equal(before, nets.critic.norm_gains[0])  # the gains learn
+
+
 def test_actor_loss_leaves_the_critic_gradients_alone() -> None:
     cfg = TD3Config(policy_delay=1)
     nets, opts = setup(cfg)

@@ -97,6 +97,22 @@ def test_resume_of_a_checkpoint_older_than_an_env_argument(tmp_path: Path) -> No
     assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == 200
 
 
+def test_resume_of_a_checkpoint_older_than_a_network_setting(tmp_path: Path) -> None:
+    """A checkpoint written before critic_layer_norm existed ran without it; asking for it
+    on resume is a one-line refusal, not a state-dict traceback."""
+    train(_resuming(tmp_path, 100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    ck = checkpoint.load(tmp_path / LATEST)
+    del ck["td3_config"]["critic_layer_norm"]
+    checkpoint.save(tmp_path / LATEST, ck)
+    normed = dataclasses.replace(SMALL, critic_layer_norm=True)
+    with pytest.raises(checkpoint.CheckpointError,
+                       match="critic_layer_norm=False in the checkpoint, True here"):
+        Trainer(_resuming(tmp_path, 200), normed, EnvConfig(), env_fn=PointGoal,
+                log=lambda s: None)
+    train(_resuming(tmp_path, 200), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == 200
+
+
 def test_a_resumed_run_records_where_and_with_what_each_part_trained(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The history in config.json and the checkpoint: each part's first step, machine,
