@@ -74,7 +74,8 @@ class Critics(nn.Module):
     The first layer of all heads is one matmul over the observation (split from the small
     action part, so the actor's gradient never touches the big obs weights); the other
     layers are one ``torch.baddbmm`` each. ``layer_norm``: each hidden layer is normalised
-    (with a learned gain and offset per head) before its ReLU. ``forward`` returns Q of shape (heads, batch).
+    (with a learned gain and offset per head) before its ReLU. ``forward`` returns Q of
+    shape (heads, batch).
     """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], num: int,

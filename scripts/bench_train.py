@@ -12,6 +12,7 @@ Prints a table and one JSON line; medians over --reps repetitions.
     python scripts/bench_train.py --env-id Pendulum-v1 --steps 2000
     python scripts/bench_train.py --updates-only         # updates/s: threads x dtype
     python scripts/bench_train.py --updates-only --obs-dims 2070 662 --threads 1
+    python scripts/bench_train.py --updates-only --obs-dims 387 --threads 1 --layer-norm off on
 
 Needs the ``bench`` extra (stable-baselines3) for the sb3 variant.
 """
@@ -94,8 +95,8 @@ def run_sb3(args: argparse.Namespace) -> dict[str, float]:
 
 
 def run_updates(args: argparse.Namespace) -> None:
-    """Raw TD3 updates per second for each obs size x thread count x obs-matmul dtype (one
-    process; the combinations alternate within each repetition)."""
+    """Raw TD3 updates per second for each obs size x thread count x obs-matmul dtype x
+    critic layer norm (one process; the combinations alternate within each repetition)."""
     import gymnasium as gym
     import torch
 
@@ -110,11 +111,11 @@ def run_updates(args: argparse.Namespace) -> None:
     g = torch.Generator().manual_seed(0)
     rows = {}
     for rep in range(args.reps):
-        for obs_dim, threads, dtype in itertools.product(dims, threads_list,
-                                                         ("float32", "bfloat16")):
+        for obs_dim, threads, dtype, norm in itertools.product(
+                dims, threads_list, ("float32", "bfloat16"), args.layer_norm):
             torch.set_num_threads(threads)
             cfg = TD3Config(hidden_sizes=(args.width, args.width), batch_size=args.batch_size,
-                            obs_matmul=dtype)
+                            obs_matmul=dtype, critic_layer_norm=norm == "on")
             nets = make_networks(obs_dim, act_dim, cfg)
             opts = make_optimisers(nets, cfg)
             b = args.batch_size
@@ -127,11 +128,12 @@ def run_updates(args: argparse.Namespace) -> None:
             for step in range(1, 41):
                 td3_update(nets, opts, batch, step, cfg)
             rate = 40 / (time.perf_counter() - t0)
-            rows.setdefault(f"obs {obs_dim}, {threads} thread(s), {dtype}", []).append(rate)
+            key = f"obs {obs_dim}, {threads} thread(s), {dtype}" + (", critic LN" * (norm == "on"))
+            rows.setdefault(key, []).append(rate)
     print(f"TD3 updates/s, batch {args.batch_size}, {args.width}x{args.width}, "
           f"median of {args.reps}")
     for key, values in rows.items():
-        print(f"  {key:38s} {statistics.median(values):7.1f}")
+        print(f"  {key:49s} {statistics.median(values):7.1f}")
     print(json.dumps({"machine": describe_machine()}
                      | {k: statistics.median(v) for k, v in rows.items()}))
 
@@ -162,6 +164,9 @@ def main() -> None:
     p.add_argument("--obs-dims", type=int, nargs="+", default=None,
                    help="with --updates-only: observation sizes to time side by side "
                         "(default: the env's)")
+    p.add_argument("--layer-norm", nargs="+", choices=("off", "on"), default=["off"],
+                   help="with --updates-only: critic layer norm settings to time side by side "
+                        "(--critic-layer-norm of mjcov-train)")
     p.add_argument("--worker", choices=VARIANTS, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.updates_only:
