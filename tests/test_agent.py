@@ -174,7 +174,7 @@ def test_critic_heads_are_independent_and_q1_is_head_zero() -> None:
 
 
 def test_layer_normed_critic_heads_are_normed_mlps_of_their_own() -> None:
-    """Each head is LN-ReLU MLP: layer_norm(x) * gain + offset before every ReLU."""
+    """Each head is an MLP of its own with layer_norm(x) * gain + offset before each ReLU."""
     torch.manual_seed(0)
     critic = Critics(OBS, ACT, (8, 8), num=2, layer_norm=True)
     with torch.no_grad():
