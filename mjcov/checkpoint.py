@@ -163,6 +163,14 @@ def _refuse_difference(path: str | Path, what: str, saved: dict[str, Any],
                               f"{plain(current.get(key))!r} here")
 
 
+def policy_only(ckpt: dict[str, Any], actor: dict[str, Any]) -> dict[str, Any]:
+    """A slim policy payload for ``save``: ckpt's metadata with ``actor`` as its only
+    network, no optimisers and no replay buffer (mjcov-eval and mjcov-render take it)."""
+    slim = {k: v for k, v in ckpt.items() if k not in ("format", "format_version")}
+    slim["networks"], slim["optimisers"], slim["replay_file"] = {"actor": actor}, {}, None
+    return slim
+
+
 def check_resumable(ckpt: dict[str, Any], path: str | Path) -> None:
     """A checkpoint to resume must hold every network and optimiser; an exported policy
     (scripts/export_policy.py) holds the actor only."""

@@ -37,7 +37,7 @@ def learner_changes(saved: dict[str, Any], td3: TD3Config) -> dict[str, list[Any
     a field removed since is gone."""
     current = dataclasses.asdict(td3)
     kept = {k: v for k, v in saved.items() if k in current}
-    return setting_changes(dataclasses.asdict(TD3Config()) | kept, current)
+    return setting_changes(TD3Config.with_defaults(kept), current)
 
 
 def describe_changes(changes: dict[str, list[Any]]) -> str:

@@ -53,9 +53,7 @@ def average(sources: list[str], net: str) -> dict:
         actor = mean_state([ck["networks"][net] for ck in ckpts])
     except ValueError as e:
         raise checkpoint.CheckpointError(f"{sources[0]}...: cannot average: {e}") from None
-    last = ckpts[-1]
-    slim = {k: v for k, v in last.items() if k not in ("format", "format_version")}
-    slim["networks"], slim["optimisers"], slim["replay_file"] = {"actor": actor}, {}, None
+    slim = checkpoint.policy_only(ckpts[-1], actor)
     slim["averaged_from"] = {"net": net, "sources": list(sources)}
     return slim
 

@@ -27,11 +27,7 @@ def main() -> int:
     except checkpoint.CheckpointError as e:
         print(f"export_policy: error: {e}", file=sys.stderr)
         return 2
-    slim = {k: v for k, v in ckpt.items() if k not in ("format", "format_version")}
-    slim["networks"] = {"actor": ckpt["networks"]["actor"]}
-    slim["optimisers"] = {}
-    slim["replay_file"] = None  # no replay buffer travels with it
-    path = checkpoint.save(a.dst, slim)
+    path = checkpoint.save(a.dst, checkpoint.policy_only(ckpt, ckpt["networks"]["actor"]))
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB) from {a.src}")
     return 0
 
