@@ -202,3 +202,17 @@ def load_state(module: torch.nn.Module | torch.optim.Optimizer, state: dict[str,
     except (RuntimeError, ValueError, KeyError) as e:
         raise CheckpointError(f"{path}: incompatible checkpoint: cannot load {name} "
                               f"({_first_line(e)})") from None
+
+
+def load_learner(ckpt: dict[str, Any], path: str | Path, nets: Any, opts: Any,
+                 lrs: tuple[float, float]) -> None:
+    """Load every network and optimiser of ``ckpt`` into ``nets`` and ``opts`` (objects
+    with the NETWORKS and OPTIMISERS as attributes); the optimisers then take this run's
+    learning rates ``lrs`` (actor, critic), so a resume may change them."""
+    for n in NETWORKS:
+        load_state(getattr(nets, n), ckpt["networks"][n], path, n)
+    for n, lr in zip(OPTIMISERS, lrs):
+        opt = getattr(opts, n)
+        load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
+        for group in opt.param_groups:
+            group["lr"] = lr

@@ -9,9 +9,27 @@ from typing import Any
 import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config
-from mjcov.config import EnvConfig
+from mjcov.config import POLICY_ARGS, EnvConfig
 from mjcov.machine import LIBRARIES, describe_machine, library_versions
 from mjcov.runconfig import INVOCATION_ONLY, LEARNING_OPTIONS, TrainConfig
+
+
+def load_to_continue(path: str, cfg: TrainConfig, env_kwargs: dict[str, Any], obs_dim: int,
+                     act_dim: int, td3: TD3Config) -> dict[str, Any]:
+    """The checkpoint at ``path``, its saved configs filled with today's defaults (so a
+    checkpoint older than a setting resumes); a one-line CheckpointError if this run cannot
+    continue it (another env or network shape, or a policy-only file). With change_task,
+    only the env arguments the policy senses (POLICY_ARGS) must match."""
+    ckpt = checkpoint.load(path)
+    if cfg.env_id == mjcov.ENV_ID:
+        ckpt["env_kwargs"] = EnvConfig.with_defaults(ckpt["env_kwargs"])
+    ckpt["td3_config"] = TD3Config.with_defaults(ckpt["td3_config"])
+    checkpoint.check_compatible(ckpt, path, env_id=cfg.env_id, env_kwargs=env_kwargs,
+                                obs_dim=obs_dim, act_dim=act_dim,
+                                td3_config=dataclasses.asdict(td3),
+                                env_keys=POLICY_ARGS if cfg.change_task else None)
+    checkpoint.check_resumable(ckpt, path)
+    return ckpt
 
 
 def setting_changes(saved: dict[str, Any], current: dict[str, Any]) -> dict[str, list[Any]]:

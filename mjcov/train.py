@@ -22,7 +22,7 @@ import torch
 import mjcov
 from mjcov import checkpoint, runlog
 from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
-from mjcov.config import POLICY_ARGS, TRAINING_ONLY_ARGS, EnvConfig
+from mjcov.config import TRAINING_ONLY_ARGS, EnvConfig
 from mjcov.gridmix import train_and_eval_envs
 from mjcov.handover import HandoverStart
 from mjcov.noise import Exploration, ExplorationNoise, StuckBursts
@@ -30,8 +30,8 @@ from mjcov.replay import NStepWriter, ReplayBuffer, available_memory, format_byt
 from mjcov.runconfig import EVAL_OPTIONS, TrainConfig, TrainResult
 from mjcov.runlog import BEST, LATEST
 from mjcov.resume import (PLACE, describe_changes, extend_history, first_schedule,
-                          learner_changes, option_changes, resumed_schedule, segment,
-                          setting_changes)
+                          learner_changes, load_to_continue, option_changes, resumed_schedule,
+                          segment, setting_changes)
 from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
                              layout_of, progress_bar, rank, resolve_device, resolve_threads,
                              rng_states, set_rng_states)
@@ -260,22 +260,10 @@ class Trainer:
 
     def _restore(self, path: str) -> int:
         """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
-        ckpt = checkpoint.load(path)
-        if self.cfg.env_id == mjcov.ENV_ID:
-            ckpt["env_kwargs"] = EnvConfig.with_defaults(ckpt["env_kwargs"])
-        ckpt["td3_config"] = TD3Config.with_defaults(ckpt["td3_config"])
-        checkpoint.check_compatible(ckpt, path, env_id=self.cfg.env_id,
-                                    env_kwargs=self.env_kwargs, obs_dim=self.obs_dim,
-                                    act_dim=self.act_dim, td3_config=dataclasses.asdict(self.td3),
-                                    env_keys=POLICY_ARGS if self.cfg.change_task else None)
-        checkpoint.check_resumable(ckpt, path)
-        for n in checkpoint.NETWORKS:
-            checkpoint.load_state(getattr(self.nets, n), ckpt["networks"][n], path, n)
-        for n, lr in zip(checkpoint.OPTIMISERS, (self.td3.actor_lr, self.td3.critic_lr)):
-            opt = getattr(self.opts, n)
-            checkpoint.load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
-            for group in opt.param_groups:
-                group["lr"] = lr
+        ckpt = load_to_continue(path, self.cfg, self.env_kwargs, self.obs_dim, self.act_dim,
+                                self.td3)
+        checkpoint.load_learner(ckpt, path, self.nets, self.opts,
+                                (self.td3.actor_lr, self.td3.critic_lr))
         seed = ckpt.get("train_config", {}).get("seed", self.cfg.seed)
         if seed != self.cfg.seed:  # the restored RNG states are seed's, whatever cfg says
             self.log(f"seed={self.cfg.seed} does nothing on resume: the run continues with "
