@@ -139,6 +139,34 @@ def test_state_dict_mismatch_is_a_checkpoint_error() -> None:
                               "x.pt", "actor")
 
 
+def test_load_learner_restores_every_network_and_optimiser_at_this_runs_rates() -> None:
+    """A resume continues the saved networks and Adam moments, but with the learning rates
+    it was started with (``--actor-lr``/``--critic-lr`` on resume), not the saved ones."""
+    from mjcov.agent import TD3Config, make_networks, make_optimisers
+    torch.manual_seed(0)
+    cfg = TD3Config(hidden_sizes=(8, 8))
+    nets = make_networks(5, 2, cfg)
+    opts = make_optimisers(nets, cfg)
+    for opt in (opts.actor, opts.critic):  # one step each, so the Adam moments are not zero
+        params = [p for g in opt.param_groups for p in g["params"]]
+        sum(p.sum() for p in params).backward()
+        opt.step()
+    ckpt = {"networks": {n: getattr(nets, n).state_dict() for n in checkpoint.NETWORKS},
+            "optimisers": {n: getattr(opts, n).state_dict() for n in checkpoint.OPTIMISERS}}
+    fresh = make_networks(5, 2, cfg)
+    fresh_opts = make_optimisers(fresh, cfg)
+    checkpoint.load_learner(ckpt, "x.pt", fresh, fresh_opts, (1e-4, 2e-4))
+    for n in checkpoint.NETWORKS:
+        for a, b in zip(getattr(nets, n).state_dict().values(),
+                        getattr(fresh, n).state_dict().values()):
+            assert torch.equal(a, b), n
+    assert [g["lr"] for g in fresh_opts.actor.param_groups] == [1e-4]
+    assert [g["lr"] for g in fresh_opts.critic.param_groups] == [2e-4]
+    moments = fresh_opts.critic.state_dict()["state"][0]["exp_avg"]
+    assert torch.equal(moments, opts.critic.state_dict()["state"][0]["exp_avg"])
+    assert moments.abs().sum() > 0
+
+
 def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:
     state = {"obs": np.arange(6, dtype=np.float32).reshape(3, 2), "pos": np.array(1)}
     p = checkpoint.save_replay(tmp_path / "replay.npz", state)
