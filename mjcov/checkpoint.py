@@ -8,7 +8,7 @@ goes to a separate ``.npz`` (read with ``allow_pickle=False``) that the checkpoi
 from __future__ import annotations
 
 import warnings
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -204,15 +204,26 @@ def load_state(module: torch.nn.Module | torch.optim.Optimizer, state: dict[str,
                               f"({_first_line(e)})") from None
 
 
+def learner_state(nets: Any, opts: Any) -> dict[str, dict[str, Any]]:
+    """The "networks" and "optimisers" entries of a checkpoint: the state dicts of the
+    NETWORKS and OPTIMISERS of ``nets`` and ``opts`` (what load_learner loads back)."""
+    return {"networks": {n: getattr(nets, n).state_dict() for n in NETWORKS},
+            "optimisers": {n: getattr(opts, n).state_dict() for n in OPTIMISERS}}
+
+
 def load_learner(ckpt: dict[str, Any], path: str | Path, nets: Any, opts: Any,
-                 lrs: tuple[float, float]) -> None:
+                 lrs: Mapping[str, float]) -> None:
     """Load every network and optimiser of ``ckpt`` into ``nets`` and ``opts`` (objects
-    with the NETWORKS and OPTIMISERS as attributes); the optimisers then take this run's
-    learning rates ``lrs`` (actor, critic), so a resume may change them."""
+    with the NETWORKS and OPTIMISERS as attributes); each optimiser then takes this run's
+    learning rate, ``lrs[name]`` for every name in OPTIMISERS, so a resume may change them."""
+    missing = [n for n in OPTIMISERS if n not in lrs]
+    if missing:
+        raise ValueError(f"load_learner: lrs={dict(lrs)} lacks {missing}; it needs a learning "
+                         f"rate for each of {list(OPTIMISERS)}")
     for n in NETWORKS:
         load_state(getattr(nets, n), ckpt["networks"][n], path, n)
-    for n, lr in zip(OPTIMISERS, lrs):
+    for n in OPTIMISERS:
         opt = getattr(opts, n)
         load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
         for group in opt.param_groups:
-            group["lr"] = lr
+            group["lr"] = lrs[n]

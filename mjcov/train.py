@@ -9,7 +9,6 @@ never sees (seeds below 2**31 are reserved for evaluation).
 from __future__ import annotations
 
 import dataclasses
-import random
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -32,9 +31,9 @@ from mjcov.runlog import BEST, LATEST
 from mjcov.resume import (PLACE, describe_changes, extend_history, first_schedule,
                           learner_changes, load_to_continue, option_changes, resumed_schedule,
                           segment, setting_changes)
-from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, ThreadTuner, describe,
-                             layout_of, progress_bar, rank, resolve_device, resolve_threads,
-                             rng_states, set_rng_states)
+from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, layout_of,
+                             progress_bar, rank, resolve_device, rng_states, seeded_rngs,
+                             set_rng_states, thread_tuner)
 
 REPLAY_FILE = "replay.npz"
 """The replay buffer, saved beside latest.pt at exit when save_replay is on."""
@@ -54,11 +53,7 @@ class Trainer:
         # The env's arguments, saved in checkpoints; envs other than MjCoverage-v0 take none.
         self.env_kwargs = env_cfg.to_kwargs() if cfg.env_id == mjcov.ENV_ID else {}
         self.device = resolve_device(cfg.device)
-        self.tuner = None
-        if cfg.num_threads or self.device.type == "cuda":
-            torch.set_num_threads(resolve_threads(cfg.num_threads))
-        else:
-            self.tuner = ThreadTuner(resolve_threads(0))
+        self.tuner = thread_tuner(cfg.num_threads, self.device)
         plain, eval_env = train_and_eval_envs(cfg.env_id, env_cfg, cfg.train_grid_sizes, env_fn)
         self.env = self._training_env(plain)
         self.scaler = ActionScaler(self.env.action_space)
@@ -68,10 +63,7 @@ class Trainer:
         self.log(f"replay buffer: {cfg.buffer_size} transitions x {self.obs_dim} obs dims = "
                  f"{format_bytes(self.replay.nbytes)} preallocated float32 "
                  f"(memory available: {format_bytes(available_memory() or 0)})")
-        torch.manual_seed(cfg.seed)
-        random.seed(cfg.seed)
-        self.rng = np.random.default_rng(cfg.seed)
-        self.seed_rng = np.random.default_rng([cfg.seed, 1])
+        self.rng, self.seed_rng = seeded_rngs(cfg.seed)
         self.explore = Exploration(
             ExplorationNoise(self.act_dim, td3.exploration_noise, td3.noise_correlation,
                              self.rng),
@@ -251,8 +243,7 @@ class Trainer:
             "obs_layout": layout_of(self.evaluator.env, self.obs_dim),  # the policy's env
             "td3_config": dataclasses.asdict(self.td3),
             "train_config": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
-            "networks": {n: getattr(self.nets, n).state_dict() for n in checkpoint.NETWORKS},
-            "optimisers": {n: getattr(self.opts, n).state_dict() for n in checkpoint.OPTIMISERS},
+            **checkpoint.learner_state(self.nets, self.opts),
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
                          "elapsed": self._clock(), "schedule": list(self.schedule)},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
@@ -263,7 +254,7 @@ class Trainer:
         ckpt = load_to_continue(path, self.cfg, self.env_kwargs, self.obs_dim, self.act_dim,
                                 self.td3)
         checkpoint.load_learner(ckpt, path, self.nets, self.opts,
-                                (self.td3.actor_lr, self.td3.critic_lr))
+                                {"actor": self.td3.actor_lr, "critic": self.td3.critic_lr})
         seed = ckpt.get("train_config", {}).get("seed", self.cfg.seed)
         if seed != self.cfg.seed:  # the restored RNG states are seed's, whatever cfg says
             self.log(f"seed={self.cfg.seed} does nothing on resume: the run continues with "

@@ -56,6 +56,14 @@ def rank(metrics: dict[str, float]) -> tuple[float, float, float]:
     return finite(metrics["coverage"]), finite(-metrics["path_length"]), finite(metrics["return"])
 
 
+def seeded_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """Seed torch and Python's random with ``seed``; return the run's two numpy streams:
+    one for exploration and replay sampling, one for the training episodes' map seeds."""
+    torch.manual_seed(seed)
+    random.seed(seed)
+    return np.random.default_rng(seed), np.random.default_rng([seed, 1])
+
+
 def rng_states(rng: np.random.Generator, seed_rng: np.random.Generator,
                device: torch.device) -> dict[str, Any]:
     """Every random state a run draws from, as checkpointable plain data."""
@@ -121,6 +129,15 @@ class ThreadTuner:
     def _use(self, threads: int) -> None:
         self.threads, self.times = threads, []
         torch.set_num_threads(threads)
+
+
+def thread_tuner(num_threads: int, device: torch.device) -> ThreadTuner | None:
+    """Set torch's thread count for the updates: ``num_threads`` (0: all usable cores)
+    when given or on a GPU; otherwise a ThreadTuner that picks it as the run goes."""
+    if num_threads or device.type == "cuda":
+        torch.set_num_threads(resolve_threads(num_threads))
+        return None
+    return ThreadTuner(resolve_threads(0))
 
 
 class ActionScaler:

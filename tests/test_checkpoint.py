@@ -151,11 +151,10 @@ def test_load_learner_restores_every_network_and_optimiser_at_this_runs_rates() 
         params = [p for g in opt.param_groups for p in g["params"]]
         sum(p.sum() for p in params).backward()
         opt.step()
-    ckpt = {"networks": {n: getattr(nets, n).state_dict() for n in checkpoint.NETWORKS},
-            "optimisers": {n: getattr(opts, n).state_dict() for n in checkpoint.OPTIMISERS}}
+    ckpt = checkpoint.learner_state(nets, opts)
     fresh = make_networks(5, 2, cfg)
     fresh_opts = make_optimisers(fresh, cfg)
-    checkpoint.load_learner(ckpt, "x.pt", fresh, fresh_opts, (1e-4, 2e-4))
+    checkpoint.load_learner(ckpt, "x.pt", fresh, fresh_opts, {"critic": 2e-4, "actor": 1e-4})
     for n in checkpoint.NETWORKS:
         for a, b in zip(getattr(nets, n).state_dict().values(),
                         getattr(fresh, n).state_dict().values()):
@@ -165,6 +164,8 @@ def test_load_learner_restores_every_network_and_optimiser_at_this_runs_rates() 
     moments = fresh_opts.critic.state_dict()["state"][0]["exp_avg"]
     assert torch.equal(moments, opts.critic.state_dict()["state"][0]["exp_avg"])
     assert moments.abs().sum() > 0
+    with pytest.raises(ValueError, match=r"lacks \['critic'\]"):
+        checkpoint.load_learner(ckpt, "x.pt", fresh, fresh_opts, {"actor": 1e-4})
 
 
 def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:

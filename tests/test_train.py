@@ -15,7 +15,7 @@ from mjcov import checkpoint
 from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
 from mjcov.train import TRAIN_SEEDS, TrainConfig, Trainer, train
-from mjcov.trainutil import EVAL_SEED_BASE, ThreadTuner
+from mjcov.trainutil import EVAL_SEED_BASE, ThreadTuner, seeded_rngs, thread_tuner
 from toy_envs import QUIET, SMALL, PointGoal
 
 
@@ -210,3 +210,31 @@ def test_thread_tuner_keeps_the_faster_setting_and_follows_load_changes() -> Non
         assert tuner.best == 2
     finally:
         torch.set_num_threads(before)
+
+
+def test_thread_tuner_fixes_a_given_thread_count_and_tunes_only_when_asked_to() -> None:
+    import torch
+
+    before = torch.get_num_threads()
+    try:
+        assert thread_tuner(1, torch.device("cpu")) is None and torch.get_num_threads() == 1
+        tuner = thread_tuner(0, torch.device("cpu"))  # 0: tune, starting on one thread
+        assert isinstance(tuner, ThreadTuner) and tuner.threads == 1
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_seeded_rngs_give_the_same_streams_for_a_seed_and_two_different_ones() -> None:
+    import random
+
+    import torch
+
+    a, a_seeds = seeded_rngs(7)
+    first = (a.random(3), a_seeds.random(3), torch.rand(3), random.random())
+    b, b_seeds = seeded_rngs(7)
+    again = (b.random(3), b_seeds.random(3), torch.rand(3), random.random())
+    for x, y in zip(first, again):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    assert not np.array_equal(first[0], first[1])  # exploration and map seeds differ
+    c, _ = seeded_rngs(8)
+    assert not np.array_equal(c.random(3), first[0])
