@@ -17,7 +17,7 @@ import torch
 from torch import nn
 
 from mjcov.config import check_range
-from mjcov.networks import Actor, Critics
+from mjcov.networks import Actor, Critics, MapEncoder
 
 
 @dataclass(frozen=True)
@@ -32,6 +32,10 @@ class TD3Config:
     """Layer normalisation before each ReLU of the critics (per head, learned gain and
     offset; Ball et al. 2023, Nauman et al. 2024: it bounds Q's growth off the data);
     the actor is unchanged, so policy files are the same either way."""
+    map_conv_channels: int = 0
+    """Channels of a small CNN in front of the actor and of the critics (one each) over the
+    observation's map crops (mjcov.networks.MapEncoder); 0: none, the crops go straight
+    into the MLPs."""
     actor_lr: float = 3e-4
     """Adam learning rate of the actor."""
     critic_lr: float = 3e-4
@@ -83,6 +87,7 @@ class TD3Config:
         if not sizes or any(isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= 65536
                             for h in sizes):
             raise ValueError(f"hidden_sizes={sizes!r} must be one or more integers in [1, 65536]")
+        check_range("map_conv_channels", self.map_conv_channels, 0, 1024, integer=True)
         check_range("actor_lr", self.actor_lr, 0.0, 1.0)
         check_range("critic_lr", self.critic_lr, 0.0, 1.0)
         check_range("batch_size", self.batch_size, 1, 1 << 20, integer=True)
@@ -181,13 +186,35 @@ def to_batch(arrays: Sequence[Any], device: torch.device | str, dtype: torch.dty
     return Batch(obs.to(dtype), action, reward, next_obs.to(dtype), *rest)
 
 
+Layout = Mapping[str, tuple[int, int, tuple[int, ...]]]
+"""An observation layout: part name -> (start, stop, shape), as checkpoints save it."""
+
+
+def map_encoder(obs_dim: int, cfg: TD3Config, layout: Layout | None) -> MapEncoder | None:
+    """A fresh MapEncoder over the layout's "maps" when cfg asks for one, else None."""
+    if not cfg.map_conv_channels:
+        return None
+    if layout is None or "maps" not in layout:
+        raise ValueError(f"map_conv_channels={cfg.map_conv_channels} needs an observation "
+                         f"with map crops; this one has parts {list(layout or ['obs'])}")
+    return MapEncoder(layout["maps"], obs_dim, cfg.map_conv_channels)
+
+
+def build_actor(obs_dim: int, act_dim: int, cfg: TD3Config, layout: Layout | None = None,
+                dtype: torch.dtype = torch.float32) -> Actor:
+    """A fresh actor of cfg's shape (with its map encoder when asked for one)."""
+    return Actor(obs_dim, act_dim, tuple(cfg.hidden_sizes), cfg.actor_init_scale, dtype,
+                 map_encoder(obs_dim, cfg, layout))
+
+
 def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
-                  device: torch.device | str = "cpu") -> Networks:
-    """Fresh online networks and targets that start as exact copies."""
+                  device: torch.device | str = "cpu", layout: Layout | None = None) -> Networks:
+    """Fresh online networks and targets that start as exact copies; ``layout`` (the
+    observation's) is needed only for a map encoder."""
     hidden, dtype = tuple(cfg.hidden_sizes), obs_dtype(cfg, device, obs_dim)
-    actor = Actor(obs_dim, act_dim, hidden, cfg.actor_init_scale, dtype).to(device)
-    critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics, dtype,
-                     cfg.critic_layer_norm).to(device)
+    actor = build_actor(obs_dim, act_dim, cfg, layout, dtype).to(device)
+    critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics, dtype, cfg.critic_layer_norm,
+                     map_encoder(obs_dim, cfg, layout)).to(device)
     actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
     actor_target.requires_grad_(False)
     critic_target.requires_grad_(False)
@@ -212,20 +239,6 @@ def polyak_update(target: Iterable[torch.Tensor], online: Iterable[torch.Tensor]
                   tau: float) -> None:
     """target <- target + tau * (online - target), in place, for each pair of tensors."""
     torch._foreach_lerp_(list(target), list(online), tau)
-
-
-@torch.no_grad()
-def mean_state(states: Sequence[Mapping[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
-    """The parameter-wise mean of state dicts of one network (weight averaging over
-    checkpoints, as Polyak averaging over updates); ValueError if they do not match."""
-    if not states:
-        raise ValueError("mean_state needs at least one state dict")
-    first = states[0]
-    for i, s in enumerate(states[1:], 1):
-        if s.keys() != first.keys() or any(s[k].shape != first[k].shape for k in first):
-            raise ValueError(f"state dict {i} does not match state dict 0 (keys or shapes)")
-    return {k: torch.stack([s[k].float() for s in states]).mean(0).to(first[k].dtype)
-            for k in first}
 
 
 @contextlib.contextmanager

@@ -8,7 +8,7 @@ goes to a separate ``.npz`` (read with ``allow_pickle=False``) that the checkpoi
 from __future__ import annotations
 
 import warnings
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ FORMAT_VERSION = 1
 REQUIRED_KEYS = ("mjcov_version", "env_id", "env_kwargs", "obs_dim", "act_dim", "obs_layout",
                  "td3_config", "networks", "optimisers", "counters", "rng")
 """Keys every version-1 checkpoint holds besides the format marker and version."""
-SHAPE_FIELDS = ("algo", "hidden_sizes", "critic_layer_norm")
+SHAPE_FIELDS = ("algo", "hidden_sizes", "critic_layer_norm", "map_conv_channels")
 """TD3Config fields that decide the networks' shapes: they must match to resume."""
 
 
@@ -227,3 +227,17 @@ def load_learner(ckpt: dict[str, Any], path: str | Path, nets: Any, opts: Any,
         load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
         for group in opt.param_groups:
             group["lr"] = lrs[n]
+
+
+@torch.no_grad()
+def mean_state(states: Sequence[Mapping[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    """The parameter-wise mean of state dicts of one network (weight averaging over
+    checkpoints, as Polyak averaging over updates); ValueError if they do not match."""
+    if not states:
+        raise ValueError("mean_state needs at least one state dict")
+    first = states[0]
+    for i, s in enumerate(states[1:], 1):
+        if s.keys() != first.keys() or any(s[k].shape != first[k].shape for k in first):
+            raise ValueError(f"state dict {i} does not match state dict 0 (keys or shapes)")
+    return {k: torch.stack([s[k].float() for s in states]).mean(0).to(first[k].dtype)
+            for k in first}

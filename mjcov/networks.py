@@ -1,5 +1,6 @@
 """The actor and the batched critics: ReLU MLPs whose big observation-side first layer
-can run in bfloat16 on matrix units (mjcov.agent builds and updates them)."""
+can run in bfloat16 on matrix units, each optionally behind a small CNN over the
+observation's map crops (mjcov.agent builds and updates them)."""
 
 from __future__ import annotations
 
@@ -40,18 +41,48 @@ class InputLayer(nn.Module):
         return out if b is None else out + b
 
 
+class MapEncoder(nn.Module):
+    """A small CNN over the egocentric map crops of a flat observation; the other parts
+    pass through unchanged. The crops, ``maps`` = (start, stop, (scales, kinds, h, w)) of
+    the observation layout, are stacked as scales * kinds image channels: a 3x3 ReLU
+    convolution, a 3x3 one of stride 2, flattened. ``out_dim``: the numbers it outputs."""
+
+    def __init__(self, maps: tuple[int, int, tuple[int, ...]], obs_dim: int,
+                 channels: int) -> None:
+        super().__init__()
+        start, stop, shape = maps
+        if len(shape) != 4 or stop - start != math.prod(shape) or not 0 <= start < stop <= obs_dim:
+            raise ValueError(f"maps={maps!r} must be (start, stop, (scales, kinds, h, w)) "
+                             f"with stop - start their product, within the {obs_dim} obs dims")
+        scales, kinds, h, w = shape
+        self.start, self.stop, self.image = start, stop, (scales * kinds, h, w)
+        self.conv = nn.Sequential(
+            nn.Conv2d(scales * kinds, channels, 3, padding=1), nn.ReLU(),
+            nn.Conv2d(channels, channels, 3, stride=2, padding=1), nn.ReLU(), nn.Flatten())
+        self.out_dim = obs_dim - (stop - start) + channels * ((h + 1) // 2) * ((w + 1) // 2)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        obs = obs.float()
+        crops = self.conv(obs[:, self.start:self.stop].reshape(-1, *self.image))
+        return torch.cat([obs[:, :self.start], crops, obs[:, self.stop:]], dim=1)
+
+
 def _rows(p: torch.Tensor, rows: int) -> torch.Tensor:
     """The first ``rows`` rows of p; p itself when that is all of it (no slice backward)."""
     return p if rows == p.shape[0] else p[:rows]
 
 
 class Actor(nn.Module):
-    """Deterministic policy: obs -> ReLU MLP -> tanh -> action in [-1, 1]^act_dim."""
+    """Deterministic policy: obs -> (map encoder) -> ReLU MLP -> tanh -> action in
+    [-1, 1]^act_dim."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...],
-                 init_scale: float = 3e-3, dtype: torch.dtype = torch.float32) -> None:
+                 init_scale: float = 3e-3, dtype: torch.dtype = torch.float32,
+                 encoder: MapEncoder | None = None) -> None:
         super().__init__()
-        self.obs_layer = InputLayer(obs_dim, hidden[0], 1.0 / math.sqrt(obs_dim), dtype=dtype)
+        self.encoder = encoder if encoder is not None else nn.Identity()
+        fan_in = obs_dim if encoder is None else encoder.out_dim
+        self.obs_layer = InputLayer(fan_in, hidden[0], 1.0 / math.sqrt(fan_in), dtype=dtype)
         layers: list[nn.Module] = [nn.ReLU()]
         for fan_in, fan_out in zip(hidden, hidden[1:]):
             layers += [nn.Linear(fan_in, fan_out), nn.ReLU()]
@@ -62,7 +93,7 @@ class Actor(nn.Module):
 
     def preact(self, obs: torch.Tensor) -> torch.Tensor:
         """The action before tanh (watched for saturation, penalised by preact_penalty)."""
-        return self.head(self.body(self.obs_layer(obs)))
+        return self.head(self.body(self.obs_layer(self.encoder(obs))))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.preact(obs))
@@ -75,15 +106,18 @@ class Critics(nn.Module):
     action part, so the actor's gradient never touches the big obs weights); the other
     layers are one ``torch.baddbmm`` each. ``layer_norm``: each hidden layer is normalised
     (with a learned gain and offset per head) before its ReLU. ``forward`` returns Q of
-    shape (heads, batch).
+    shape (heads, batch). ``encoder``: a MapEncoder in front, shared by the heads.
     """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], num: int,
-                 dtype: torch.dtype = torch.float32, layer_norm: bool = False) -> None:
+                 dtype: torch.dtype = torch.float32, layer_norm: bool = False,
+                 encoder: MapEncoder | None = None) -> None:
         super().__init__()
         self.num, self.width = num, hidden[0]
-        bound = 1.0 / math.sqrt(obs_dim + act_dim)  # nn.Linear's default init
-        self.obs_layer = InputLayer(obs_dim, num * hidden[0], bound, bias=False, dtype=dtype)
+        self.encoder = encoder if encoder is not None else nn.Identity()
+        fan_in = obs_dim if encoder is None else encoder.out_dim
+        bound = 1.0 / math.sqrt(fan_in + act_dim)  # nn.Linear's default init
+        self.obs_layer = InputLayer(fan_in, num * hidden[0], bound, bias=False, dtype=dtype)
         self.act_layer = InputLayer(act_dim, num * hidden[0], bound)
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
@@ -103,7 +137,7 @@ class Critics(nn.Module):
         """Q values of the first ``heads`` critics (all by default), shape (heads, batch)."""
         k = self.num if heads is None else heads
         rows = k * self.width
-        x = self.obs_layer(obs, rows) + self.act_layer(action, rows)
+        x = self.obs_layer(self.encoder(obs), rows) + self.act_layer(action, rows)
         x = self._activate(x.view(-1, k, self.width).transpose(0, 1), 0, k)  # (heads, batch, w)
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             x = torch.baddbmm(_rows(b, k), x, _rows(w, k))

@@ -110,8 +110,7 @@ class CheckpointPolicy:
 
         import mjcov
         from mjcov import checkpoint
-        from mjcov.agent import TD3Config
-        from mjcov.networks import Actor
+        from mjcov.agent import TD3Config, build_actor
 
         ckpt = checkpoint.load(path)
         if ckpt["env_id"] != mjcov.ENV_ID:
@@ -122,7 +121,8 @@ class CheckpointPolicy:
                  for k, v in dict(ckpt["td3_config"]).items() if k in known}
         try:
             td3 = TD3Config(**saved)
-            actor = Actor(int(ckpt["obs_dim"]), int(ckpt["act_dim"]), td3.hidden_sizes)
+            actor = build_actor(int(ckpt["obs_dim"]), int(ckpt["act_dim"]), td3,
+                                dict(ckpt["obs_layout"]))
             state = ckpt["networks"]["actor"]
         except (TypeError, ValueError, KeyError) as exc:
             raise checkpoint.CheckpointError(f"{path}: incompatible checkpoint: cannot build "

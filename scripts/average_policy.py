@@ -19,7 +19,7 @@ import argparse
 import sys
 
 from mjcov import checkpoint
-from mjcov.agent import TD3Config, mean_state
+from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
 
 MATCHING = ("env_id", "obs_dim", "act_dim", "obs_layout")
@@ -50,7 +50,7 @@ def average(sources: list[str], net: str) -> dict:
             raise checkpoint.CheckpointError(f"{path}: has no {net} (a policy-only file holds "
                                              "the actor only); use --net actor")
     try:
-        actor = mean_state([ck["networks"][net] for ck in ckpts])
+        actor = checkpoint.mean_state([ck["networks"][net] for ck in ckpts])
     except ValueError as e:
         raise checkpoint.CheckpointError(f"{sources[0]}...: cannot average: {e}") from None
     slim = checkpoint.policy_only(ckpts[-1], actor)

@@ -13,6 +13,8 @@ Prints a table and one JSON line; medians over --reps repetitions.
     python scripts/bench_train.py --updates-only         # updates/s: threads x dtype
     python scripts/bench_train.py --updates-only --obs-dims 2070 662 --threads 1
     python scripts/bench_train.py --updates-only --obs-dims 387 --threads 1 --layer-norm off on
+    python scripts/bench_train.py --updates-only --threads 1 --map-size 6 \
+        --map-scales 1 2 4 8 16 --map-conv 0 32     # the map crops' CNN against none
 
 Needs the ``bench`` extra (stable-baselines3) for the sb3 variant.
 """
@@ -96,7 +98,8 @@ def run_sb3(args: argparse.Namespace) -> dict[str, float]:
 
 def run_updates(args: argparse.Namespace) -> None:
     """Raw TD3 updates per second for each obs size x thread count x obs-matmul dtype x
-    critic layer norm (one process; the combinations alternate within each repetition)."""
+    critic layer norm x map CNN (one process; the combinations alternate within each
+    repetition)."""
     import gymnasium as gym
     import torch
 
@@ -104,19 +107,26 @@ def run_updates(args: argparse.Namespace) -> None:
     from mjcov.agent import Batch, TD3Config, make_networks, make_optimisers, td3_update
     from mjcov.machine import usable_cpus
 
-    env = gym.make(args.env_id)
+    maps = {k: v for k, v in (("map_size", args.map_size), ("map_scales", args.map_scales))
+            if v is not None}
+    env = gym.make(args.env_id, **maps)
+    layout = getattr(env.unwrapped, "obs_layout", None)
+    if any(args.map_conv) and (args.obs_dims or not layout or "maps" not in layout):
+        sys.exit("bench_train.py: --map-conv needs the env's own observation (no --obs-dims) "
+                 "with map crops")
     dims = args.obs_dims or [env.observation_space.shape[0]]
     act_dim = env.action_space.shape[0]
     threads_list = [args.threads] if args.threads else [1, usable_cpus()]
     g = torch.Generator().manual_seed(0)
     rows = {}
     for rep in range(args.reps):
-        for obs_dim, threads, dtype, norm in itertools.product(
-                dims, threads_list, ("float32", "bfloat16"), args.layer_norm):
+        for obs_dim, threads, dtype, norm, conv in itertools.product(
+                dims, threads_list, ("float32", "bfloat16"), args.layer_norm, args.map_conv):
             torch.set_num_threads(threads)
             cfg = TD3Config(hidden_sizes=(args.width, args.width), batch_size=args.batch_size,
-                            obs_matmul=dtype, critic_layer_norm=norm == "on")
-            nets = make_networks(obs_dim, act_dim, cfg)
+                            obs_matmul=dtype, critic_layer_norm=norm == "on",
+                            map_conv_channels=conv)
+            nets = make_networks(obs_dim, act_dim, cfg, layout=layout)
             opts = make_optimisers(nets, cfg)
             b = args.batch_size
             obs = torch.rand(b, obs_dim, generator=g).to(getattr(torch, dtype))
@@ -128,12 +138,13 @@ def run_updates(args: argparse.Namespace) -> None:
             for step in range(1, 41):
                 td3_update(nets, opts, batch, step, cfg)
             rate = 40 / (time.perf_counter() - t0)
-            key = f"obs {obs_dim}, {threads} thread(s), {dtype}" + (", critic LN" * (norm == "on"))
+            key = (f"obs {obs_dim}, {threads} thread(s), {dtype}" + (", critic LN" * (norm == "on"))
+                   + (f", map CNN {conv}" if conv else ""))
             rows.setdefault(key, []).append(rate)
     print(f"TD3 updates/s, batch {args.batch_size}, {args.width}x{args.width}, "
           f"median of {args.reps}")
     for key, values in rows.items():
-        print(f"  {key:49s} {statistics.median(values):7.1f}")
+        print(f"  {key:63s} {statistics.median(values):7.1f}")
     print(json.dumps({"machine": describe_machine()}
                      | {k: statistics.median(v) for k, v in rows.items()}))
 
@@ -167,6 +178,13 @@ def main() -> None:
     p.add_argument("--layer-norm", nargs="+", choices=("off", "on"), default=["off"],
                    help="with --updates-only: critic layer norm settings to time side by side "
                         "(--critic-layer-norm of mjcov-train)")
+    p.add_argument("--map-conv", type=int, nargs="+", default=[0],
+                   help="with --updates-only: map CNN channels to time side by side "
+                        "(--map-conv-channels of mjcov-train; 0: none)")
+    p.add_argument("--map-size", type=int, default=None,
+                   help="with --updates-only: the env's map crop size (default: the env's)")
+    p.add_argument("--map-scales", type=int, nargs="+", default=None,
+                   help="with --updates-only: the env's map scales (default: the env's)")
     p.add_argument("--worker", choices=VARIANTS, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.updates_only:

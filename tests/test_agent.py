@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from mjcov.agent import (Batch, Networks, TD3Config, make_networks, make_optimisers, obs_dtype,
-                         mean_state, polyak_update, preact_excess, td3_update)
+                         polyak_update, preact_excess, td3_update)
 from mjcov.networks import Actor, Critics, InputLayer
 
 OBS, ACT, B = 3, 2, 64
@@ -142,21 +142,6 @@ def test_polyak_update_is_exact() -> None:
     torch.testing.assert_close(t.double(), expected, rtol=3e-7, atol=1e-8)  # float32 rounding
     polyak_update([t], [o], 1.0)
     assert torch.equal(t, o)
-
-
-def test_mean_state_is_exact_and_refuses_a_mismatch() -> None:
-    a = {"w": torch.tensor([1.0, 2.0]), "b": torch.tensor(3.0)}
-    b = {"w": torch.tensor([3.0, 6.0]), "b": torch.tensor(-3.0)}
-    c = {"w": torch.tensor([2.0, 1.0]), "b": torch.tensor(6.0)}
-    mean = mean_state([a, b, c])
-    assert torch.equal(mean["w"], torch.tensor([2.0, 3.0]))
-    assert torch.equal(mean["b"], torch.tensor(2.0))
-    assert torch.equal(mean_state([a])["w"], a["w"]) and mean_state([a])["w"] is not a["w"]
-    for bad in ({"w": torch.zeros(3), "b": torch.tensor(0.0)}, {"w": torch.zeros(2)}):
-        with pytest.raises(ValueError, match="state dict 1 does not match"):
-            mean_state([a, bad])
-    with pytest.raises(ValueError, match="at least one"):
-        mean_state([])
 
 
 def test_critic_heads_are_independent_and_q1_is_head_zero() -> None:

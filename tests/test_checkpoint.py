@@ -200,3 +200,19 @@ def test_restore_replay_loads_only_the_file_of_the_same_step(tmp_path: Path) -> 
     for missing in ({}, ckpt):  # every empty buffer says what it costs
         assert checkpoint.restore_replay(missing, ckpt_path, dst, 7).endswith(
             checkpoint.EMPTY_REPLAY)
+
+
+def test_mean_state_is_exact_and_refuses_a_mismatch() -> None:
+    a = {"w": torch.tensor([1.0, 2.0]), "b": torch.tensor(3.0)}
+    b = {"w": torch.tensor([3.0, 6.0]), "b": torch.tensor(-3.0)}
+    c = {"w": torch.tensor([2.0, 1.0]), "b": torch.tensor(6.0)}
+    mean = checkpoint.mean_state([a, b, c])
+    assert torch.equal(mean["w"], torch.tensor([2.0, 3.0]))
+    assert torch.equal(mean["b"], torch.tensor(2.0))
+    alone = checkpoint.mean_state([a])["w"]
+    assert torch.equal(alone, a["w"]) and alone is not a["w"]
+    for bad in ({"w": torch.zeros(3), "b": torch.tensor(0.0)}, {"w": torch.zeros(2)}):
+        with pytest.raises(ValueError, match="state dict 1 does not match"):
+            checkpoint.mean_state([a, bad])
+    with pytest.raises(ValueError, match="at least one"):
+        checkpoint.mean_state([])
