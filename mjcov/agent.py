@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, Literal, NamedTuple
 
@@ -18,6 +18,7 @@ from torch import nn
 
 from mjcov.config import check_range
 from mjcov.networks import Actor, Critics, MapEncoder
+from mjcov.observation import Layout
 
 
 @dataclass(frozen=True)
@@ -186,17 +187,14 @@ def to_batch(arrays: Sequence[Any], device: torch.device | str, dtype: torch.dty
     return Batch(obs.to(dtype), action, reward, next_obs.to(dtype), *rest)
 
 
-Layout = Mapping[str, tuple[int, int, tuple[int, ...]]]
-"""An observation layout: part name -> (start, stop, shape), as checkpoints save it."""
-
-
 def map_encoder(obs_dim: int, cfg: TD3Config, layout: Layout | None) -> MapEncoder | None:
     """A fresh MapEncoder over the layout's "maps" when cfg asks for one, else None."""
     if not cfg.map_conv_channels:
         return None
     if layout is None or "maps" not in layout:
+        parts = "no layout was given" if layout is None else f"its parts are {list(layout)}"
         raise ValueError(f"map_conv_channels={cfg.map_conv_channels} needs an observation "
-                         f"with map crops; this one has parts {list(layout or ['obs'])}")
+                         f"with map crops; {parts}")
     return MapEncoder(layout["maps"], obs_dim, cfg.map_conv_channels)
 
 

@@ -67,6 +67,14 @@ class MapEncoder(nn.Module):
         return torch.cat([obs[:, :self.start], crops, obs[:, self.stop:]], dim=1)
 
 
+def _encoded_width(encoder: MapEncoder | None, obs_dim: int) -> tuple[nn.Module, int]:
+    """The module in front of a network's first layer (``encoder``, or nothing) and the
+    width that layer then takes."""
+    if encoder is None:
+        return nn.Identity(), obs_dim
+    return encoder, encoder.out_dim
+
+
 def _rows(p: torch.Tensor, rows: int) -> torch.Tensor:
     """The first ``rows`` rows of p; p itself when that is all of it (no slice backward)."""
     return p if rows == p.shape[0] else p[:rows]
@@ -80,8 +88,7 @@ class Actor(nn.Module):
                  init_scale: float = 3e-3, dtype: torch.dtype = torch.float32,
                  encoder: MapEncoder | None = None) -> None:
         super().__init__()
-        self.encoder = encoder if encoder is not None else nn.Identity()
-        fan_in = obs_dim if encoder is None else encoder.out_dim
+        self.encoder, fan_in = _encoded_width(encoder, obs_dim)
         self.obs_layer = InputLayer(fan_in, hidden[0], 1.0 / math.sqrt(fan_in), dtype=dtype)
         layers: list[nn.Module] = [nn.ReLU()]
         for fan_in, fan_out in zip(hidden, hidden[1:]):
@@ -114,8 +121,7 @@ class Critics(nn.Module):
                  encoder: MapEncoder | None = None) -> None:
         super().__init__()
         self.num, self.width = num, hidden[0]
-        self.encoder = encoder if encoder is not None else nn.Identity()
-        fan_in = obs_dim if encoder is None else encoder.out_dim
+        self.encoder, fan_in = _encoded_width(encoder, obs_dim)
         bound = 1.0 / math.sqrt(fan_in + act_dim)  # nn.Linear's default init
         self.obs_layer = InputLayer(fan_in, num * hidden[0], bound, bias=False, dtype=dtype)
         self.act_layer = InputLayer(act_dim, num * hidden[0], bound)

@@ -20,7 +20,11 @@ COMPASS_FEATURES = ("sin_bearing", "cos_bearing", "distance", "any_open")
 """Names of the compass part of the observation (with ``compass``), in order."""
 
 
-def obs_layout(cfg: EnvConfig) -> dict[str, tuple[int, int, tuple[int, ...]]]:
+Layout = dict[str, tuple[int, int, tuple[int, ...]]]
+"""An observation layout: part name -> (start, stop, shape), as checkpoints save it."""
+
+
+def obs_layout(cfg: EnvConfig) -> Layout:
     """Name -> (start, stop, shape) of each part of the flat observation."""
     shapes = {"ranges": (cfg.num_rangefinders,), "motion": (len(MOTION_FEATURES),),
               "maps": (len(cfg.map_scales), len(map_channels(cfg.open_map)), cfg.map_size,

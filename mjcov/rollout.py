@@ -95,7 +95,7 @@ def load_checkpoint_policy(path: str | Path) -> Policy:
 
 
 class CheckpointPolicy:
-    """A trained actor: obs -> tanh MLP -> wheel torques; carries the sensing arguments
+    """A trained actor: obs -> (map CNN) -> tanh MLP -> wheel torques; carries the sensing arguments
     of its training env (not its time limit, reward or obstacles: those are the task)."""
 
     def __init__(self, actor: Any, env_kwargs: dict[str, Any], obs_layout: dict,

@@ -71,8 +71,8 @@ class Trainer:
         if td3.stuck_steps:  # does the env report coverage? (a bad setting fails here)
             self.explore.reset(plain.reset(seed=0)[1])
         self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
-        self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device,
-                                  layout_of(eval_env, self.obs_dim))
+        self.layout = layout_of(eval_env, self.obs_dim)  # the policy's env's
+        self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device, self.layout)
         self.opts = make_optimisers(self.nets, td3)
         self.dtype = obs_dtype(td3, self.device, self.obs_dim)
         self.step = self.updates = self.episodes = 0
@@ -240,7 +240,7 @@ class Trainer:
         return checkpoint.save(path, {
             "mjcov_version": mjcov.__version__, "env_id": self.cfg.env_id,
             "env_kwargs": self.env_kwargs, "obs_dim": self.obs_dim, "act_dim": self.act_dim,
-            "obs_layout": layout_of(self.evaluator.env, self.obs_dim),  # the policy's env
+            "obs_layout": self.layout,
             "td3_config": dataclasses.asdict(self.td3),
             "train_config": dataclasses.asdict(self.cfg) | {"out": str(self.run_dir)},
             **checkpoint.learner_state(self.nets, self.opts),

@@ -19,6 +19,7 @@ from tqdm import tqdm
 import mjcov
 from mjcov.config import EnvConfig
 from mjcov.machine import usable_cpus
+from mjcov.observation import Layout
 
 EVAL_SEED_BASE = 10_000
 """Evaluation episode i resets with seed EVAL_SEED_BASE + i (training never uses these)."""
@@ -158,7 +159,7 @@ class ActionScaler:
         return self.low + (action + 1.0) * 0.5 * (self.high - self.low)
 
 
-def layout_of(env: gym.Env, obs_dim: int) -> dict[str, tuple[int, int, tuple[int, ...]]]:
+def layout_of(env: gym.Env, obs_dim: int) -> Layout:
     """The env's observation layout (name -> (start, stop, shape)) as plain Python data, for
     the checkpoint; one flat part for an env without one (a toy env). The layout itself is
     mjcov.observation.obs_layout's."""

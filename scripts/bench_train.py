@@ -96,16 +96,11 @@ def run_sb3(args: argparse.Namespace) -> dict[str, float]:
             "threads": torch.get_num_threads()}
 
 
-def run_updates(args: argparse.Namespace) -> None:
-    """Raw TD3 updates per second for each obs size x thread count x obs-matmul dtype x
-    critic layer norm x map CNN (one process; the combinations alternate within each
-    repetition)."""
+def _update_env(args: argparse.Namespace) -> tuple[list[int], int, dict | None]:
+    """The observation sizes to time, the action size and the env's layout (for a map CNN)."""
     import gymnasium as gym
-    import torch
 
-    import mjcov  # noqa: F401
-    from mjcov.agent import Batch, TD3Config, make_networks, make_optimisers, td3_update
-    from mjcov.machine import usable_cpus
+    import mjcov  # noqa: F401  (registers the env)
 
     maps = {k: v for k, v in (("map_size", args.map_size), ("map_scales", args.map_scales))
             if v is not None}
@@ -114,8 +109,40 @@ def run_updates(args: argparse.Namespace) -> None:
     if any(args.map_conv) and (args.obs_dims or not layout or "maps" not in layout):
         sys.exit("bench_train.py: --map-conv needs the env's own observation (no --obs-dims) "
                  "with map crops")
-    dims = args.obs_dims or [env.observation_space.shape[0]]
-    act_dim = env.action_space.shape[0]
+    return args.obs_dims or [env.observation_space.shape[0]], env.action_space.shape[0], layout
+
+
+def _updates_per_s(cfg, obs_dim: int, act_dim: int, layout: dict | None, g) -> float:
+    """TD3 updates per second of fresh networks of ``cfg`` on one random batch (5 warm-up
+    updates, 40 timed)."""
+    import torch
+
+    from mjcov.agent import Batch, make_networks, make_optimisers, td3_update
+
+    nets = make_networks(obs_dim, act_dim, cfg, layout=layout)
+    opts = make_optimisers(nets, cfg)
+    b = cfg.batch_size
+    obs = torch.rand(b, obs_dim, generator=g).to(getattr(torch, cfg.obs_matmul))
+    batch = Batch(obs, torch.rand(b, act_dim, generator=g) * 2 - 1,
+                  torch.randn(b, generator=g), obs.roll(1, 0), torch.zeros(b))
+    for step in range(1, 6):
+        td3_update(nets, opts, batch, step, cfg)
+    t0 = time.perf_counter()
+    for step in range(1, 41):
+        td3_update(nets, opts, batch, step, cfg)
+    return 40 / (time.perf_counter() - t0)
+
+
+def run_updates(args: argparse.Namespace) -> None:
+    """Raw TD3 updates per second for each obs size x thread count x obs-matmul dtype x
+    critic layer norm x map CNN (one process; the combinations alternate within each
+    repetition)."""
+    import torch
+
+    from mjcov.agent import TD3Config
+    from mjcov.machine import usable_cpus
+
+    dims, act_dim, layout = _update_env(args)
     threads_list = [args.threads] if args.threads else [1, usable_cpus()]
     g = torch.Generator().manual_seed(0)
     rows = {}
@@ -126,21 +153,9 @@ def run_updates(args: argparse.Namespace) -> None:
             cfg = TD3Config(hidden_sizes=(args.width, args.width), batch_size=args.batch_size,
                             obs_matmul=dtype, critic_layer_norm=norm == "on",
                             map_conv_channels=conv)
-            nets = make_networks(obs_dim, act_dim, cfg, layout=layout)
-            opts = make_optimisers(nets, cfg)
-            b = args.batch_size
-            obs = torch.rand(b, obs_dim, generator=g).to(getattr(torch, dtype))
-            batch = Batch(obs, torch.rand(b, act_dim, generator=g) * 2 - 1,
-                          torch.randn(b, generator=g), obs.roll(1, 0), torch.zeros(b))
-            for step in range(1, 6):
-                td3_update(nets, opts, batch, step, cfg)
-            t0 = time.perf_counter()
-            for step in range(1, 41):
-                td3_update(nets, opts, batch, step, cfg)
-            rate = 40 / (time.perf_counter() - t0)
-            key = (f"obs {obs_dim}, {threads} thread(s), {dtype}" + (", critic LN" * (norm == "on"))
-                   + (f", map CNN {conv}" if conv else ""))
-            rows.setdefault(key, []).append(rate)
+            key = (f"obs {obs_dim}, {threads} thread(s), {dtype}"
+                   + (", critic LN" * (norm == "on")) + (f", map CNN {conv}" if conv else ""))
+            rows.setdefault(key, []).append(_updates_per_s(cfg, obs_dim, act_dim, layout, g))
     print(f"TD3 updates/s, batch {args.batch_size}, {args.width}x{args.width}, "
           f"median of {args.reps}")
     for key, values in rows.items():

@@ -22,6 +22,15 @@ MAPS = (3, 67, (2, 2, 4, 4))
 OBS = 69
 
 
+@pytest.mark.parametrize("h, w, out", [(4, 4, (2, 2)), (5, 3, (3, 2)), (7, 6, (4, 3))])
+def test_encoder_output_width_for_even_and_odd_crops(h: int, w: int, out: tuple) -> None:
+    torch.manual_seed(0)
+    maps = (3, 3 + 4 * h * w, (2, 2, h, w))
+    enc = MapEncoder(maps, 3 + 4 * h * w + 2, channels=5)
+    assert enc.out_dim == 3 + 5 * out[0] * out[1] + 2  # stride 2: ceil(h / 2) x ceil(w / 2)
+    assert enc(torch.randn(2, 3 + 4 * h * w + 2)).shape == (2, enc.out_dim)
+
+
 def test_encoder_shapes_and_passes_the_other_parts_through() -> None:
     torch.manual_seed(0)
     enc = MapEncoder(MAPS, OBS, channels=5)
@@ -38,23 +47,29 @@ def test_encoder_shapes_and_passes_the_other_parts_through() -> None:
 
 
 def test_encoder_stacks_scales_and_kinds_as_image_channels_in_layout_order() -> None:
+    torch.manual_seed(0)
     enc = MapEncoder(MAPS, OBS, channels=1)
     first = enc.conv[0]
     with torch.no_grad():
         first.weight.zero_()
         first.bias.zero_()
         first.weight[0, 2, 1, 1] = 1.0  # reads image channel 2 only: scale 1, kind 0
-    def encoded(scale: int, kind: int) -> torch.Tensor:
+
+    def first_layer(scale: int, kind: int) -> torch.Tensor:
+        """The first convolution's output for crops that are 0 but one cell."""
         obs = torch.zeros(1, OBS)
-        crops = obs[:, 3:67].view(1, 2, 2, 4, 4)
-        crops[0, scale, kind, 0, 0] = 1.0
-        return enc(obs)[0, 3:-2]
-    assert encoded(1, 0).abs().sum() > 0
+        obs[:, 3:67].view(1, 2, 2, 4, 4)[0, scale, kind, 2, 1] = 1.0
+        image = obs[:, 3:67].reshape(1, *enc.image)
+        assert torch.equal(enc(obs)[:, 3:-2], enc.conv[2:](enc.conv[:2](image)))
+        return enc.conv[:2](image)
+
+    assert first_layer(1, 0)[0, 0, 2, 1] == 1.0  # the cell, where the 3x3 kernel centres
     for scale, kind in ((0, 0), (0, 1), (1, 1)):
-        assert torch.equal(encoded(scale, kind), encoded(0, 0)), (scale, kind)
+        assert first_layer(scale, kind).abs().sum() == 0, (scale, kind)
 
 
-@pytest.mark.parametrize("maps", [(3, 60, (2, 2, 4, 4)), (3, 67, (2, 4, 4)), (60, 124, (2, 2, 4, 4))])
+@pytest.mark.parametrize("maps", [(3, 60, (2, 2, 4, 4)), (3, 67, (2, 4, 4)),
+                                  (60, 124, (2, 2, 4, 4))])
 def test_a_layout_the_encoder_cannot_read_is_a_one_line_error(maps: tuple) -> None:
     with pytest.raises(ValueError, match=r"maps=.* must be \(start, stop"):
         MapEncoder(maps, OBS, channels=4)
@@ -65,6 +80,8 @@ def test_config_range_and_an_observation_without_crops_are_clear_errors() -> Non
         TD3Config(map_conv_channels=-1)
     with pytest.raises(ValueError, match="map_conv_channels=4 needs an observation with map"):
         make_networks(OBS, 2, TD3Config(map_conv_channels=4), layout={"obs": (0, OBS, (OBS,))})
+    with pytest.raises(ValueError, match="no layout was given"):
+        make_networks(OBS, 2, TD3Config(map_conv_channels=4))
 
 
 def test_each_network_has_its_own_encoder_and_the_update_trains_both() -> None:
@@ -86,7 +103,7 @@ def test_each_network_has_its_own_encoder_and_the_update_trains_both() -> None:
         assert not all(torch.equal(a, b) for a, b in zip(params, after)), n
 
 
-def test_a_trained_cnn_policy_loads_for_evaluation_and_refuses_a_resume_without_it(
+def test_a_cnn_run_resumes_loads_for_evaluation_and_refuses_a_resume_without_it(
         tmp_path: Path) -> None:
     env_cfg = EnvConfig(world=WorldConfig(grid_size=20), map_size=4, map_scales=(1, 2, 4))
     td3 = TD3Config(hidden_sizes=(8,), map_conv_channels=3, batch_size=8)
@@ -98,8 +115,16 @@ def test_a_trained_cnn_policy_loads_for_evaluation_and_refuses_a_resume_without_
     obs = np.random.default_rng(1).uniform(0, 1, trainer.obs_dim).astype(np.float32)
     np.testing.assert_allclose(policy.actor(torch.from_numpy(obs)[None])[0].detach().numpy(),
                                trainer.act(obs), rtol=0, atol=1e-6)
-    plain = TrainConfig(total_steps=30, learning_starts=10, eval_every=30, eval_episodes=1,
-                        eval_max_steps=3, buffer_size=50, resume=str(tmp_path / "latest.pt"),
-                        out=str(tmp_path / "again"), **QUIET)
+    more = TrainConfig(total_steps=30, learning_starts=10, eval_every=30, eval_episodes=1,
+                       eval_max_steps=3, buffer_size=50, resume=str(tmp_path / "latest.pt"),
+                       out=str(tmp_path / "again"), **QUIET)
+    resumed = Trainer(more, td3, env_cfg, log=lambda s: None)
+    for n in ("actor", "critic", "critic_target"):  # the encoders come back as saved
+        for a, b in zip(getattr(trainer.nets, n).encoder.parameters(),
+                        getattr(resumed.nets, n).encoder.parameters()):
+            assert torch.equal(a, b), n
+    moments = resumed.opts.critic.state_dict()["state"]
+    assert moments and all(s["exp_avg"].abs().sum() > 0 for s in moments.values())
+    assert resumed.run().step == 30
     with pytest.raises(checkpoint.CheckpointError, match="map_conv_channels=3 in the checkpoint"):
-        Trainer(plain, TD3Config(hidden_sizes=(8,), batch_size=8), env_cfg, log=lambda s: None)
+        Trainer(more, TD3Config(hidden_sizes=(8,), batch_size=8), env_cfg, log=lambda s: None)

@@ -14,6 +14,7 @@ import pytest
 from mjcov import checkpoint
 from mjcov.agent import TD3Config
 from mjcov.config import EnvConfig
+from mjcov.machine import usable_cpus
 from mjcov.train import TRAIN_SEEDS, TrainConfig, Trainer, train
 from mjcov.trainutil import EVAL_SEED_BASE, ThreadTuner, seeded_rngs, thread_tuner
 from toy_envs import QUIET, SMALL, PointGoal
@@ -218,6 +219,8 @@ def test_thread_tuner_fixes_a_given_thread_count_and_tunes_only_when_asked_to() 
     before = torch.get_num_threads()
     try:
         assert thread_tuner(1, torch.device("cpu")) is None and torch.get_num_threads() == 1
+        assert thread_tuner(0, torch.device("cuda")) is None  # a GPU: all cores, no tuning
+        assert torch.get_num_threads() == usable_cpus()
         tuner = thread_tuner(0, torch.device("cpu"))  # 0: tune, starting on one thread
         assert isinstance(tuner, ThreadTuner) and tuner.threads == 1
     finally:
@@ -234,6 +237,12 @@ def test_seeded_rngs_give_the_same_streams_for_a_seed_and_two_different_ones() -
     b, b_seeds = seeded_rngs(7)
     again = (b.random(3), b_seeds.random(3), torch.rand(3), random.random())
     for x, y in zip(first, again):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    torch.manual_seed(7)
+    random.seed(7)  # the streams every earlier run drew (so they reproduce as they were)
+    earlier = (np.random.default_rng(7).random(3), np.random.default_rng([7, 1]).random(3),
+               torch.rand(3), random.random())
+    for x, y in zip(first, earlier):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
     assert not np.array_equal(first[0], first[1])  # exploration and map seeds differ
     c, _ = seeded_rngs(8)
