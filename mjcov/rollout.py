@@ -95,8 +95,8 @@ def load_checkpoint_policy(path: str | Path) -> Policy:
 
 
 class CheckpointPolicy:
-    """A trained actor: obs -> (map CNN) -> tanh MLP -> wheel torques; carries the sensing arguments
-    of its training env (not its time limit, reward or obstacles: those are the task)."""
+    """A trained actor: obs -> (map CNN) -> tanh MLP -> wheel torques; carries the sensing
+    arguments of its training env (not its time limit, reward or obstacles: the task)."""
 
     def __init__(self, actor: Any, env_kwargs: dict[str, Any], obs_layout: dict,
                  path: Path) -> None:
