@@ -59,11 +59,17 @@ class Trainer:
         self.scaler = ActionScaler(self.env.action_space)
         self.obs_dim, self.act_dim = int(np.prod(self.env.observation_space.shape)), self.scaler.dim
         self.evaluator = Evaluator(eval_env, self.scaler, cfg.eval_episodes, cfg.eval_max_steps)
+        self.rng, self.seed_rng = seeded_rngs(cfg.seed)
+        self.layout = layout_of(eval_env, self.obs_dim)  # the policy's env's
+        # The networks come before the replay buffer, so a bad network setting (a map CNN on
+        # an env without maps) fails before a big allocation; neither draws from self.rng.
+        self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device, self.layout)
+        self.opts = make_optimisers(self.nets, td3)
+        self.dtype = obs_dtype(td3, self.device, self.obs_dim)
         self.replay = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim)
         self.log(f"replay buffer: {cfg.buffer_size} transitions x {self.obs_dim} obs dims = "
                  f"{format_bytes(self.replay.nbytes)} preallocated float32 "
                  f"(memory available: {format_bytes(available_memory() or 0)})")
-        self.rng, self.seed_rng = seeded_rngs(cfg.seed)
         self.explore = Exploration(
             ExplorationNoise(self.act_dim, td3.exploration_noise, td3.noise_correlation,
                              self.rng),
@@ -71,10 +77,6 @@ class Trainer:
         if td3.stuck_steps:  # does the env report coverage? (a bad setting fails here)
             self.explore.reset(plain.reset(seed=0)[1])
         self.writer = NStepWriter(self.replay, td3.n_step, td3.gamma)
-        self.layout = layout_of(eval_env, self.obs_dim)  # the policy's env's
-        self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device, self.layout)
-        self.opts = make_optimisers(self.nets, td3)
-        self.dtype = obs_dtype(td3, self.device, self.obs_dim)
         self.step = self.updates = self.episodes = 0
         self.schedule = first_schedule(cfg.learning_starts)  # (origin, base) of the updates
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls

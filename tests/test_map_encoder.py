@@ -84,6 +84,18 @@ def test_config_range_and_an_observation_without_crops_are_clear_errors() -> Non
         make_networks(OBS, 2, TD3Config(map_conv_channels=4))
 
 
+def test_a_trainer_refuses_a_cnn_on_an_env_without_maps_before_it_allocates_replay(
+        tmp_path: Path) -> None:
+    from toy_envs import PointGoal
+    lines: list[str] = []
+    cfg = TrainConfig(total_steps=10, out=str(tmp_path / "run"), **QUIET)
+    with pytest.raises(ValueError, match="map_conv_channels=4 needs an observation with map"):
+        Trainer(cfg, TD3Config(hidden_sizes=(8,), map_conv_channels=4), EnvConfig(),
+                env_fn=PointGoal, log=lines.append)
+    assert not any("replay buffer" in line for line in lines), lines
+    assert not (tmp_path / "run").exists()
+
+
 def test_each_network_has_its_own_encoder_and_the_update_trains_both() -> None:
     torch.manual_seed(0)
     cfg = TD3Config(hidden_sizes=(16,), map_conv_channels=4, batch_size=8, policy_delay=1)
