@@ -1,16 +1,26 @@
 #!/usr/bin/env bash
 # Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md,
-# sixteenth to eighteenth sessions): seed 0 of the route-compass recipe with the clock in
-# the observation (--stall-clock 100), 700k steps in one go, its checkpoint at 700k:
+# thirtieth session): seed 0 of the route-compass recipe with the clock in the observation
+# (--stall-clock 100) and a small CNN over the map crops (--map-conv-channels 16), 700k
+# steps in one go, its checkpoint at 600k:
+#   OUT=runs/td3-cnn16-s0 SEED=0 MAPS=6 STEPS=700000 PICK=600000 EXPORT=1 \
+#     scripts/train_reference.sh --compass --compass-route --stall-clock 100 \
+#     --map-conv-channels 16 --no-progress
+# The shipped run is that command at commit 300b432 with mujoco 4.1.0 and torch
+# 2.13.0+cpu, AMD EPYC, float32. Wall time on 2 shared vCPUs: 2 h 6 min to 700k (7553 s),
+# with another training run and evaluations beside it throughout (alone it would be
+# faster: about 170 steps/s against the 90-160 it made). Picked as the best of its 600k,
+# 650k and 700k checkpoints on the 20 validation maps (seeds 2000-2019): 88.8%, 86.6%,
+# 86.2%, against 83.9% for the policy it replaced; on the 50 test maps 89.1% against 85.4%.
+# The policy shipped in the eighteenth to twenty-ninth sessions (td3-clock-s0) is the
+# same command without --map-conv-channels 16 and with PICK=700000:
 #   OUT=runs/td3-clock-s0 SEED=0 MAPS=6 STEPS=700000 PICK=700000 EXPORT=1 \
 #     scripts/train_reference.sh --compass --compass-route --stall-clock 100 --no-progress
-# The shipped run is that command at commit e92c48f with mujoco 4.2.0 (pip's choice then;
+# That run is the command at commit e92c48f with mujoco 4.2.0 (pip's choice then;
 # pyproject.toml now pins 4.1.0, with which every shipped policy is evaluated), so with
-# 4.1.0 the command trains a policy of the same kind, not the same one (with mujoco==4.2.0
-# installed over the pin it should give the same run on this CPU: not checked). Wall time on 2 shared vCPUs (AMD EPYC, float32):
-# 82 min, its control run beside it (and for 20 min a test-suite run). Picked as the best
-# of its checkpoints on the 20 validation maps (seeds 2000-2019): 83.9% at 700k, against
-# 83.1% for the policy it replaced; on the 50 test maps 85.4% against 80.2%.
+# 4.1.0 the command trains a policy of the same kind, not the same one. Wall time: 82 min,
+# its control run beside it; picked on the validation maps (83.9% at 700k); 85.4% on the
+# test maps.
 # The policy shipped in the fourteenth to seventeenth sessions (td3-bctl-s2, the route
 # compass without the clock, 1.1M steps, with mujoco 4.1.0) is
 #   OUT=runs/td3-route-s2 SEED=2 MAPS=6 STEPS=1100000 RESUME_AT="700000 900000" \
@@ -97,7 +107,7 @@ RESUME_AT=${RESUME_AT:-}  # steps where the run stops and resumes, as the shippe
 PICK=${PICK:-}  # the step whose checkpoint EXPORT=1 exports: no default, so a bare
 # EXPORT=1 cannot put another run's checkpoint over the shipped one
 if [ "$EXPORT" = 1 ] && [ -z "$PICK" ]; then
-  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=700000)" >&2
+  echo "train_reference.sh: EXPORT=1 needs PICK=<step> (the shipped policy: PICK=600000)" >&2
   exit 2
 fi
 MAPS=${MAPS:-8}
