@@ -20,7 +20,7 @@ import torch
 
 import mjcov
 from mjcov import checkpoint, runlog
-from mjcov.agent import TD3Config, make_networks, make_optimisers, obs_dtype, td3_update, to_batch
+from mjcov.agent import TD3Config, make_networks, make_optimisers, td3_update, to_batch
 from mjcov.config import TRAINING_ONLY_ARGS, EnvConfig
 from mjcov.gridmix import train_and_eval_envs
 from mjcov.handover import HandoverStart
@@ -65,7 +65,7 @@ class Trainer:
         # an env without maps) fails before a big allocation; neither draws from self.rng.
         self.nets = make_networks(self.obs_dim, self.act_dim, td3, self.device, self.layout)
         self.opts = make_optimisers(self.nets, td3)
-        self.dtype = obs_dtype(td3, self.device, self.obs_dim)
+        self.dtype = self.nets.critic.obs_layer.dtype  # obs-matmul dtype make_networks chose
         self.replay = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim)
         self.log(f"replay buffer: {cfg.buffer_size} transitions x {self.obs_dim} obs dims = "
                  f"{format_bytes(self.replay.nbytes)} preallocated float32 "

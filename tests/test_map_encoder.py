@@ -15,7 +15,7 @@ from mjcov.config import EnvConfig, WorldConfig
 from mjcov.networks import MapEncoder
 from mjcov.rollout import CheckpointPolicy
 from mjcov.train import TrainConfig, Trainer
-from toy_envs import QUIET
+from toy_envs import QUIET, PointGoal
 
 # 3 numbers before the crops, crops of 2 scales x 2 kinds x 4 x 4 (64), 2 after: 69 in all
 MAPS = (3, 67, (2, 2, 4, 4))
@@ -86,7 +86,6 @@ def test_config_range_and_an_observation_without_crops_are_clear_errors() -> Non
 
 def test_a_trainer_refuses_a_cnn_on_an_env_without_maps_before_it_allocates_replay(
         tmp_path: Path) -> None:
-    from toy_envs import PointGoal
     lines: list[str] = []
     cfg = TrainConfig(total_steps=10, out=str(tmp_path / "run"), **QUIET)
     with pytest.raises(ValueError, match="map_conv_channels=4 needs an observation with map"):
