@@ -68,20 +68,26 @@ EMPTY_REPLAY = ("; learning goes on from an empty buffer, which can undo much of
 """What a resume without its replay buffer adds to the log: a measured warning."""
 
 
-def restore_replay(ckpt: dict[str, Any], path: str | Path, replay: Any, step: int) -> str:
-    """Load the replay file saved beside checkpoint ``path`` into ``replay`` when it is
-    there and from the checkpoint's ``step``; returns what happened, for the log."""
+def restore_replay(ckpt: dict[str, Any], path: str | Path, replay: Any,
+                   step: int) -> tuple[str, int | None]:
+    """Load the replay file that checkpoint ``path`` names into ``replay``: the one saved
+    beside it at the checkpoint's ``replay_step`` (checkpoints without one: at its
+    ``step``), which may be older than the checkpoint when the run died without exiting.
+    Returns what happened, for the log, and the step the buffer is from (None: empty)."""
     if not ckpt.get("replay_file"):
-        return "not restored (none was saved with this checkpoint)" + EMPTY_REPLAY
+        return "not restored (none was saved with this checkpoint)" + EMPTY_REPLAY, None
     file = Path(path).parent / ckpt["replay_file"]
     if not file.exists():
-        return f"not restored ({file} is missing)" + EMPTY_REPLAY
+        return f"not restored ({file} is missing)" + EMPTY_REPLAY, None
     state = load_replay(file)
-    saved_at = int(state.get("step", -1))
-    if saved_at != step:
-        return f"not restored ({file} is from step {saved_at}, not {step})" + EMPTY_REPLAY
+    saved_at, named = int(state.get("step", -1)), ckpt.get("replay_step")
+    expected = step if named is None else int(named)
+    if saved_at != expected:
+        return f"not restored ({file} is from step {saved_at}, not {expected})" + EMPTY_REPLAY, None
     replay.load_state_dict(state)
-    return f"restored ({len(replay)} transitions from {file})"
+    older = (f", saved {step - saved_at} steps before the checkpoint: the transitions since "
+             "are lost" if saved_at < step else "")
+    return f"restored ({len(replay)} transitions from {file}{older})", saved_at
 
 
 def _unpickler_reason(e: BaseException) -> tuple[bool, str]:

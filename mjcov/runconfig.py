@@ -85,6 +85,12 @@ class TrainConfig:
     default sizes), e.g. to pick one on validation maps with mjcov-eval afterwards."""
     save_replay: bool = True
     """Save the replay buffer beside latest.pt at exit, so --resume continues with it."""
+    replay_every: int = 100_000
+    """With save_replay, also save the replay buffer with latest.pt at the first evaluation
+    this many env steps after its last save (about a second at 300k transitions of 387
+    dims), so a run killed outright, with no chance to save at exit (its machine taken
+    away), resumes with a buffer at most this much older than latest.pt, not an empty one.
+    0: at exit only."""
     resume: str | None = field(default=None, metadata={"metavar": "CHECKPOINT"})
     """Checkpoint to continue from: step count, networks, optimisers, RNG states (and replay).
     In mjcov-train, options not given take the checkpoint's values; TD3 options given (e.g.
@@ -115,6 +121,7 @@ class TrainConfig:
         if self.eval_max_steps is not None:
             check_range("eval_max_steps", self.eval_max_steps, 1, 10**9, integer=True)
         check_range("buffer_size", self.buffer_size, 1, 10**12, integer=True)
+        check_range("replay_every", self.replay_every, 0, 10**12, integer=True)
         object.__setattr__(self, "train_grid_sizes", tuple(self.train_grid_sizes))
         for g in self.train_grid_sizes:
             check_range("train_grid_sizes", g, 8, 500, integer=True)

@@ -36,7 +36,8 @@ from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, la
                              set_rng_states, thread_tuner)
 
 REPLAY_FILE = "replay.npz"
-"""The replay buffer, saved beside latest.pt at exit when save_replay is on."""
+"""The replay buffer, saved beside latest.pt at exit and every replay_every steps when
+save_replay is on."""
 TRAIN_SEEDS = (2**31, 2**63)
 """Training episodes reset with seeds drawn from [low, high)."""
 
@@ -80,6 +81,7 @@ class Trainer:
         self.step = self.updates = self.episodes = 0
         self.schedule = first_schedule(cfg.learning_starts)  # (origin, base) of the updates
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls
+        self.replay_step: int | None = None  # the step of the replay file beside latest.pt
         self._since: float | None = None  # perf_counter() at the start of the current one
         self.losses: dict[str, torch.Tensor] = {}
         self._open_run()
@@ -129,7 +131,7 @@ class Trainer:
         self.elapsed, self._since = self._clock(), None
         if self.cfg.save_replay:
             self.log(f"saving the replay buffer ({len(self.replay)} transitions) beside {LATEST}")
-        latest = self._save(self.run_dir / LATEST, with_replay=self.cfg.save_replay)
+        latest = self._save(self.run_dir / LATEST, self.cfg.save_replay, names_replay=True)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
         # a signal after the last step cut nothing short: the run is complete
         cut = stop.signal if self.step < self.cfg.total_steps else None
@@ -222,23 +224,29 @@ class Trainer:
         bar.set_postfix_str(describe(metrics), refresh=False)
         if self.best is None or rank(metrics) > rank(self.best):
             self.best = {"step": self.step, **metrics}
-            self._save(self.run_dir / BEST, with_replay=False)
-        self._save(self.run_dir / LATEST, with_replay=False)
+            self._save(self.run_dir / BEST)
+        self._save(self.run_dir / LATEST, self._replay_due(), names_replay=True)
         if self.cfg.keep_checkpoints:
             kept = self.run_dir / runlog.CHECKPOINTS_DIR
             kept.mkdir(exist_ok=True)
-            self._save(kept / f"step-{self.step}.pt", with_replay=False)
+            self._save(kept / f"step-{self.step}.pt")
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
 
     # ----- checkpoints ----------------------------------------------------------------
-    def _save(self, path: Path, with_replay: bool) -> Path:
-        """Write a checkpoint that --resume continues from (and the replay buffer beside
-        it if asked), with the run's clock as of now."""
-        replay_file = None
+    def _replay_due(self) -> bool:
+        """Whether this evaluation's latest.pt saves the replay buffer too (replay_every)."""
+        every = self.cfg.replay_every
+        return self.cfg.save_replay and every > 0 and self.step - (self.replay_step or 0) >= every
+
+    def _save(self, path: Path, with_replay: bool = False, names_replay: bool = False) -> Path:
+        """Write a checkpoint that --resume continues from, with the run's clock as of now;
+        with_replay: save the replay buffer beside it first; names_replay (latest.pt): name
+        the replay file last saved beside it, so a resume goes on with that buffer."""
         if with_replay:
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
             checkpoint.save_replay(path.parent / REPLAY_FILE, state)
-            replay_file = REPLAY_FILE
+            self.replay_step = self.step
+        named = self.replay_step if names_replay else None
         return checkpoint.save(path, {
             "mjcov_version": mjcov.__version__, "env_id": self.cfg.env_id,
             "env_kwargs": self.env_kwargs, "obs_dim": self.obs_dim, "act_dim": self.act_dim,
@@ -249,7 +257,8 @@ class Trainer:
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
                          "elapsed": self._clock(), "schedule": list(self.schedule)},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
-            "best": self.best, "replay_file": replay_file, "history": self.history})
+            "best": self.best, "replay_file": None if named is None else REPLAY_FILE,
+            "replay_step": named, "history": self.history})
 
     def _restore(self, path: str) -> int:
         """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
@@ -267,8 +276,10 @@ class Trainer:
         self.elapsed, self.best = c["elapsed"], ckpt.get("best")
         self._note_changes(ckpt)
         set_rng_states(ckpt["rng"], self.rng, self.seed_rng, self.device)
-        replay = checkpoint.restore_replay(ckpt, path, self.replay, self.step)
+        replay, saved_at = checkpoint.restore_replay(ckpt, path, self.replay, self.step)
         self.log(f"resumed from {path} at step {self.step}; replay buffer {replay}")
+        if Path(path).parent.resolve() == self.run_dir.resolve():  # the file is beside ours
+            self.replay_step = saved_at
         ls = self.cfg.learning_starts
         missing = max(min(ls, self.replay.capacity) - len(self.replay), 0)
         self.schedule, restarted = resumed_schedule(ckpt, self.history[-1]["changed"], ls,

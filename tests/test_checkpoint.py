@@ -178,7 +178,7 @@ def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:
         checkpoint.load_replay(p)
 
 
-def test_restore_replay_loads_only_the_file_of_the_same_step(tmp_path: Path) -> None:
+def test_restore_replay_loads_only_the_file_the_checkpoint_names(tmp_path: Path) -> None:
     from mjcov.replay import ReplayBuffer
 
     src = ReplayBuffer(8, 3, 2)
@@ -186,20 +186,28 @@ def test_restore_replay_loads_only_the_file_of_the_same_step(tmp_path: Path) -> 
         src.add(np.full(3, i), np.zeros(2), float(i), np.full(3, i + 1), False)
     ckpt_path = tmp_path / "latest.pt"
     checkpoint.save_replay(tmp_path / "replay.npz", src.state_dict() | {"step": np.array(7)})
-    ckpt = {"replay_file": "replay.npz"}
+    ckpt = {"replay_file": "replay.npz"}  # no replay_step: the file of the checkpoint's step
+
+    def restore(ck: dict, step: int) -> tuple[str, int | None]:
+        return checkpoint.restore_replay(ck, ckpt_path, dst, step)
 
     dst = ReplayBuffer(8, 3, 2)
-    assert "not restored (none" in checkpoint.restore_replay({}, ckpt_path, dst, 7)
-    assert "from step 7, not 9" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 9)
+    assert restore({}, 7) == ("not restored (none was saved with this checkpoint)"
+                              + checkpoint.EMPTY_REPLAY, None)
+    assert "from step 7, not 9" in restore(ckpt, 9)[0]
+    assert "from step 7, not 5" in restore(ckpt | {"replay_step": 5}, 9)[0]
     assert len(dst) == 0
-    restored = checkpoint.restore_replay(ckpt, ckpt_path, dst, 7)
+    restored, at = restore(ckpt, 7)
     assert "restored (5 transitions" in restored and checkpoint.EMPTY_REPLAY not in restored
+    assert at == 7 and "lost" not in restored
     np.testing.assert_array_equal(dst.reward[:5], src.reward[:5])
+    older, at = restore(ckpt | {"replay_step": 7}, 9)  # saved before the run died at 9
+    assert at == 7 and older.endswith("saved 2 steps before the checkpoint: the transitions "
+                                      "since are lost)")
     (tmp_path / "replay.npz").unlink()
-    assert "is missing" in checkpoint.restore_replay(ckpt, ckpt_path, dst, 7)
+    assert "is missing" in restore(ckpt, 7)[0]
     for missing in ({}, ckpt):  # every empty buffer says what it costs
-        assert checkpoint.restore_replay(missing, ckpt_path, dst, 7).endswith(
-            checkpoint.EMPTY_REPLAY)
+        assert restore(missing, 7)[0].endswith(checkpoint.EMPTY_REPLAY)
 
 
 def test_mean_state_is_exact_and_refuses_a_mismatch() -> None:

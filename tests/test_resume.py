@@ -64,6 +64,41 @@ def _resuming(tmp_path: Path, steps: int, **over: object) -> TrainConfig:
                       **over)
 
 
+class _Killed(Exception):
+    """Stands for a kill that gives the run no chance to save at exit."""
+
+
+def test_a_run_killed_outright_resumes_with_its_last_saved_buffer(tmp_path: Path) -> None:
+    """latest.pt names the replay buffer saved every replay_every steps: a run that dies
+    without exiting resumes with that older buffer, not an empty one."""
+    def killed_at_400(replay_every: int) -> tuple[Trainer, str]:
+        out = tmp_path / str(replay_every)
+        cfg = _small_run(out, 500, save_replay=True, replay_every=replay_every)
+        trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+        evaluate = trainer.evaluator
+
+        def dies_at_400(act: object) -> dict:
+            if trainer.step >= 400:
+                raise _Killed
+            return evaluate(act)
+        dies_at_400.env = evaluate.env  # type: ignore[attr-defined]  # run() closes it
+        trainer.evaluator = dies_at_400  # type: ignore[assignment]
+        with pytest.raises(_Killed):
+            trainer.run()
+        lines: list[str] = []
+        resumed = Trainer(_small_run(out, 600, resume=str(out / LATEST)), SMALL, EnvConfig(),
+                          env_fn=PointGoal, log=lines.append)
+        assert resumed.step == 300  # latest.pt of the last evaluation before the kill
+        return resumed, next(s for s in lines if s.startswith("resumed"))
+
+    every_200, said = killed_at_400(200)  # the buffer saved at step 200, with latest.pt then
+    assert len(every_200.replay) == 200 and every_200.replay_step == 200
+    assert "saved 100 steps before the checkpoint" in said
+    at_exit_only, said = killed_at_400(0)
+    assert len(at_exit_only.replay) == 0 and at_exit_only.replay_step is None
+    assert "not restored (none was saved" in said
+
+
 def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) -> None:
     def cfg(steps: int, **over: object) -> TrainConfig:
         return _small_run(tmp_path, steps, save_replay=True, **over)
