@@ -217,22 +217,18 @@ def learner_state(nets: Any, opts: Any) -> dict[str, dict[str, Any]]:
             "optimisers": {n: getattr(opts, n).state_dict() for n in OPTIMISERS}}
 
 
-def load_learner(ckpt: dict[str, Any], path: str | Path, nets: Any, opts: Any,
-                 lrs: Mapping[str, float]) -> None:
+def load_learner(ckpt: dict[str, Any], path: str | Path, nets: Any, opts: Any) -> None:
     """Load every network and optimiser of ``ckpt`` into ``nets`` and ``opts`` (objects
-    with the NETWORKS and OPTIMISERS as attributes); each optimiser then takes this run's
-    learning rate, ``lrs[name]`` for every name in OPTIMISERS, so a resume may change them."""
-    missing = [n for n in OPTIMISERS if n not in lrs]
-    if missing:
-        raise ValueError(f"load_learner: lrs={dict(lrs)} lacks {missing}; it needs a learning "
-                         f"rate for each of {list(OPTIMISERS)}")
+    with the NETWORKS and OPTIMISERS as attributes). Each optimiser keeps the learning
+    rates it was made with (this run's), not the saved ones, so a resume may change them."""
     for n in NETWORKS:
         load_state(getattr(nets, n), ckpt["networks"][n], path, n)
     for n in OPTIMISERS:
         opt = getattr(opts, n)
+        rates = [group["lr"] for group in opt.param_groups]
         load_state(opt, ckpt["optimisers"][n], path, f"{n} optimiser")
-        for group in opt.param_groups:
-            group["lr"] = lrs[n]
+        for group, lr in zip(opt.param_groups, rates):
+            group["lr"] = lr
 
 
 @torch.no_grad()

@@ -264,8 +264,7 @@ class Trainer:
         """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
         ckpt = load_to_continue(path, self.cfg, self.env_kwargs, self.obs_dim, self.act_dim,
                                 self.td3)
-        checkpoint.load_learner(ckpt, path, self.nets, self.opts,
-                                {"actor": self.td3.actor_lr, "critic": self.td3.critic_lr})
+        checkpoint.load_learner(ckpt, path, self.nets, self.opts)  # at this run's rates
         seed = ckpt.get("train_config", {}).get("seed", self.cfg.seed)
         if seed != self.cfg.seed:  # the restored RNG states are seed's, whatever cfg says
             self.log(f"seed={self.cfg.seed} does nothing on resume: the run continues with "

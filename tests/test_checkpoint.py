@@ -153,8 +153,9 @@ def test_load_learner_restores_every_network_and_optimiser_at_this_runs_rates() 
         opt.step()
     ckpt = checkpoint.learner_state(nets, opts)
     fresh = make_networks(5, 2, cfg)
-    fresh_opts = make_optimisers(fresh, cfg)
-    checkpoint.load_learner(ckpt, "x.pt", fresh, fresh_opts, {"critic": 2e-4, "actor": 1e-4})
+    fresh_opts = make_optimisers(fresh, TD3Config(hidden_sizes=(8, 8), actor_lr=1e-4,
+                                                  critic_lr=2e-4))  # this run's rates
+    checkpoint.load_learner(ckpt, "x.pt", fresh, fresh_opts)
     for n in checkpoint.NETWORKS:
         for a, b in zip(getattr(nets, n).state_dict().values(),
                         getattr(fresh, n).state_dict().values()):
@@ -164,8 +165,6 @@ def test_load_learner_restores_every_network_and_optimiser_at_this_runs_rates() 
     moments = fresh_opts.critic.state_dict()["state"][0]["exp_avg"]
     assert torch.equal(moments, opts.critic.state_dict()["state"][0]["exp_avg"])
     assert moments.abs().sum() > 0
-    with pytest.raises(ValueError, match=r"lacks \['critic'\]"):
-        checkpoint.load_learner(ckpt, "x.pt", fresh, fresh_opts, {"actor": 1e-4})
 
 
 def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:

@@ -330,3 +330,14 @@ def test_a_resume_that_changes_the_update_ratio_applies_it_from_there_on(
     assert run(140, 0.5, True) == 41 + int(80 * 0.5) + 1
     assert run(60, 1.0, False, "b") == 41  # no replay saved
     assert run(100, 1.0, True, "b") == 41 + 20 + 1  # refills 20 steps; the old rule: 81
+
+
+def test_a_resume_trains_on_at_its_own_learning_rates(tmp_path: Path) -> None:
+    """--actor-lr on resume applies from there on; the critic keeps the saved run's rate."""
+    train(_small_run(tmp_path, 100), SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    slower = dataclasses.replace(SMALL, actor_lr=SMALL.actor_lr / 10)
+    resumed = Trainer(_resuming(tmp_path, 200), slower, EnvConfig(), env_fn=PointGoal,
+                      log=lambda s: None)
+    assert [g["lr"] for g in resumed.opts.actor.param_groups] == [SMALL.actor_lr / 10]
+    assert [g["lr"] for g in resumed.opts.critic.param_groups] == [SMALL.critic_lr]
+    assert resumed.step == 100 and resumed.opts.actor.state_dict()["state"]  # Adam's moments
