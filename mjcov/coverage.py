@@ -38,8 +38,10 @@ def footprint_offsets(x: float, y: float, radius: float, cell: float,
     (the footprint raycast aims its rays with them)."""
     out, offsets = [], []
     r2 = radius * radius
-    i0, i1 = max(math.ceil((x - radius) / cell - 0.5), 0), min(math.floor((x + radius) / cell - 0.5), n - 1)
-    j0, j1 = max(math.ceil((y - radius) / cell - 0.5), 0), min(math.floor((y + radius) / cell - 0.5), n - 1)
+    i0, i1 = (max(math.ceil((x - radius) / cell - 0.5), 0),
+              min(math.floor((x + radius) / cell - 0.5), n - 1))
+    j0, j1 = (max(math.ceil((y - radius) / cell - 0.5), 0),
+              min(math.floor((y + radius) / cell - 0.5), n - 1))
     for i in range(i0, i1 + 1):
         dx = (i + 0.5) * cell - x
         for j in range(j0, j1 + 1):
@@ -118,7 +120,8 @@ class CoverageGrid:
         self.border_edges = 0
 
     def mark(self, cells: list[int]) -> list[int]:
-        """Record the footprint ``cells`` of this step; return the cells covered for the first time."""
+        """Record the footprint ``cells`` of this step; return the cells covered for the first
+        time."""
         now = set(cells)
         new = []
         for k in now - self._under:

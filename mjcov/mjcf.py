@@ -127,7 +127,8 @@ def world_spec(layout: Layout) -> mujoco.MjSpec:
         _add_box(world, names.BOX_GEOM.format(i=i), [cx, cy, h], [hx, hy, h])
     height = (side / 2 + 2 * t) / math.tan(math.radians(CAMERA_FOVY / 2)) * 1.02
     world.add_camera(name=names.TOP_CAMERA, pos=[side / 2, side / 2, height], fovy=CAMERA_FOVY)
-    world.add_light(pos=[side / 2, side / 2, height], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+    world.add_light(pos=[side / 2, side / 2, height], dir=[0, 0, -1],
+                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
                     diffuse=[0.8, 0.8, 0.8], castshadow=False)
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080

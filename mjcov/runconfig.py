@@ -126,7 +126,8 @@ class TrainConfig:
         for g in self.train_grid_sizes:
             check_range("train_grid_sizes", g, 8, 500, integer=True)
         if self.train_grid_sizes and self.env_id != mjcov.ENV_ID:
-            raise ValueError(f"train_grid_sizes needs env_id={mjcov.ENV_ID!r} (got {self.env_id!r})")
+            raise ValueError(f"train_grid_sizes needs env_id={mjcov.ENV_ID!r} "
+                             f"(got {self.env_id!r})")
         check_range("handover_share", self.handover_share, 0.0, 1.0)
         if self.handover_planner not in HANDOVER_DRIVERS:
             raise ValueError(f"handover_planner={self.handover_planner!r} must be one of: "

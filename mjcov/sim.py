@@ -15,7 +15,8 @@ import numpy as np
 
 from mjcov import names
 
-_DIVERGENCE_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+_DIVERGENCE_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                        int(mujoco.mjtWarning.mjWARN_BADQVEL),
                         int(mujoco.mjtWarning.mjWARN_BADQACC)]
 """The warnings MuJoCo raises when it resets a diverged simulation."""
 UPRIGHT_MIN = 0.5

@@ -107,7 +107,8 @@ class CoverageVectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         actions = np.asarray(actions)
         if actions.shape != self.action_space.shape:
-            raise ValueError(f"actions must have shape {self.action_space.shape}; got {actions.shape}")
+            raise ValueError(f"actions must have shape {self.action_space.shape}; "
+                             f"got {actions.shape}")
         bad = np.flatnonzero(~np.isfinite(actions).all(axis=1))
         if bad.size:  # checked before any world steps, so that none steps alone
             i = int(bad[0])

@@ -150,7 +150,8 @@ def _place_sequentially(config: WorldConfig, gap: float, rng: np.random.Generato
     while placed < n and misses < MAX_TRIES_PER_BOX:
         hx, hy = rng.uniform(lo, hi, size=2)
         room_x, room_y = side - 2 * (gap + hx), side - 2 * (gap + hy)
-        cx, cy = gap + hx + rng.uniform(0, max(room_x, 0)), gap + hy + rng.uniform(0, max(room_y, 0))
+        cx, cy = (gap + hx + rng.uniform(0, max(room_x, 0)),
+                  gap + hy + rng.uniform(0, max(room_y, 0)))
         if room_x < 0 or room_y < 0 or (
                 placed and box_distance(boxes[:placed], cx, cy, hx, hy).min() < gap):
             misses += 1

@@ -1,6 +1,7 @@
 """What the per-episode scripts (border_at_end.py, compass_agreement.py, escape.py,
-leftovers.py, noisy_actions.py, where_it_stops.py) share: their command line of policies, map seeds, grid size and
-workers, the episodes it asks for, the averages over them, and how they print them."""
+leftovers.py, noisy_actions.py, where_it_stops.py) share: their command line of policies, map
+seeds, grid size and workers, the episodes it asks for, the averages over them, and how they
+print them."""
 
 from __future__ import annotations
 

@@ -114,7 +114,8 @@ def median_of(fn, reps: int, *args) -> dict[str, float]:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--reps", type=int, default=5, help="repetitions per setting (median)")
     p.add_argument("--steps", type=int, default=1000, help="env steps per repetition")
     p.add_argument("--num-envs", type=int, default=8, help="worlds in the vector env")
@@ -142,7 +143,8 @@ def main() -> None:
     if a.vector_only:
         vec = median_of(time_vector, reps, a.num_envs, vsteps)
         print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
-              f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
+              f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x "
+              f"(median of {reps} ratios)")
         print(json.dumps({"machine": describe_machine(), "reps": reps,
                           "vector_steps": vsteps, "num_envs": a.num_envs, **vec}))
         return
@@ -173,7 +175,8 @@ def main() -> None:
               f"{summary['ratio_500_over_40_equal_obstacles']:.3f}")
     if vec:
         print(f"vector env ({a.num_envs} worlds) {vec['vector_sps']:.0f} steps/s vs one env "
-              f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x (median of {reps} ratios)")
+              f"{vec['single_sps']:.0f}: {vec['vector_over_single']:.2f}x "
+              f"(median of {reps} ratios)")
     print(json.dumps({"machine": describe_machine(),
                       "reps": reps, "steps": steps, "env": dict(a.env), "rows": rows,
                       "summary": summary}))

@@ -18,7 +18,8 @@ from mjcov import checkpoint
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("src", help="a checkpoint written by mjcov-train (best.pt or latest.pt)")
     p.add_argument("dst", help="where to write the slim policy checkpoint")
     a = p.parse_args()

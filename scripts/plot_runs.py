@@ -52,7 +52,8 @@ def line_styles(runs: list[Path], by_algo: bool, by_name: bool = False) -> list[
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", type=Path, help="run folders written by mjcov-train")
     p.add_argument("--out", type=Path, default=Path("runs.png"), metavar="FILE",
                    help="the PNG to write (default: runs.png)")

@@ -152,7 +152,8 @@ def test_ray_backend_matches_local():
 
 def test_resume_keeps_recorded_episodes_and_runs_the_rest(tmp_path):
     save = tmp_path / "results.json"
-    first = run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=10, workers=1), save=save)
+    first = run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=10, workers=1),
+                    save=save)
     assert len(json.loads(save.read_text())) == 1
     marked = dict(first[0], path_length_m=-1.0)  # a marker: a rerun would overwrite it
     save.write_text(json.dumps([marked]))

@@ -29,12 +29,16 @@ def _brute_nearest(boxes: np.ndarray, side: float, x: float, y: float) -> np.nda
     for ties such as a corner), by sampling them every millimetre (independent of
     worldgen's clamp)."""
     t = np.linspace(0.0, 1.0, 4001)
-    outlines = [np.stack([np.zeros_like(t), t * side], 1), np.stack([t * side, np.zeros_like(t)], 1),
-                np.stack([np.full_like(t, side), t * side], 1), np.stack([t * side, np.full_like(t, side)], 1)]
+    outlines = [np.stack([np.zeros_like(t), t * side], 1),
+                np.stack([t * side, np.zeros_like(t)], 1),
+                np.stack([np.full_like(t, side), t * side], 1),
+                np.stack([t * side, np.full_like(t, side)], 1)]
     for cx, cy, hx, hy in boxes:
         xs, ys = cx - hx + 2 * hx * t, cy - hy + 2 * hy * t
-        outlines += [np.stack([xs, np.full_like(t, cy - hy)], 1), np.stack([xs, np.full_like(t, cy + hy)], 1),
-                     np.stack([np.full_like(t, cx - hx), ys], 1), np.stack([np.full_like(t, cx + hx), ys], 1)]
+        outlines += [np.stack([xs, np.full_like(t, cy - hy)], 1),
+                     np.stack([xs, np.full_like(t, cy + hy)], 1),
+                     np.stack([np.full_like(t, cx - hx), ys], 1),
+                     np.stack([np.full_like(t, cx + hx), ys], 1)]
     pts = np.concatenate(outlines)
     gaps = np.hypot(pts[:, 0] - x, pts[:, 1] - y)
     return pts[gaps <= gaps.min() + 2e-3]

@@ -59,8 +59,10 @@ def _check_layout(layout, cfg):
     side, gap = cfg.arena_side, clearance(cfg, R)
     b = layout.boxes
     assert len(b) == cfg.obstacle_count
-    assert ((b[:, 0] - b[:, 2]) >= gap - 1e-9).all() and ((b[:, 0] + b[:, 2]) <= side - gap + 1e-9).all()
-    assert ((b[:, 1] - b[:, 3]) >= gap - 1e-9).all() and ((b[:, 1] + b[:, 3]) <= side - gap + 1e-9).all()
+    assert (((b[:, 0] - b[:, 2]) >= gap - 1e-9).all()
+            and ((b[:, 0] + b[:, 2]) <= side - gap + 1e-9).all())
+    assert (((b[:, 1] - b[:, 3]) >= gap - 1e-9).all()
+            and ((b[:, 1] + b[:, 3]) <= side - gap + 1e-9).all())
     assert (b[:, 2:] * 2 >= cfg.obstacle_size_min - 1e-9).all()
     assert (b[:, 2:] * 2 <= cfg.obstacle_size_max + 1e-9).all()
     for i in range(len(b)):

@@ -125,7 +125,8 @@ class Follower:
         sensing), first send it to a nearby point from which that leg is clear."""
         chk = self.grid.checker
         head = self.path[0]
-        if head[3] == ESCAPE or chk.fits(np.array((x, y)))[0] or chk.segment_clear((x, y), head[:2]):
+        if (head[3] == ESCAPE or chk.fits(np.array((x, y)))[0]
+                or chk.segment_clear((x, y), head[:2])):
             return
         p = escape_point(chk, (x, y), head[:2], self.grid.tool_width)
         if p is not None:

@@ -22,7 +22,8 @@ EDGE_DIRS = ((1, 0), (0, 1), (1, 1), (-1, 1))
 """Canonical edge directions stored per tool cell: east, north, north-east, north-west."""
 DIRS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1))
 """Neighbour directions by bit: E, N, W, S (4-connected), then NE, NW, SW, SE."""
-_BIT_SOURCE = ((0, 1, 1), (1, 1, 1), (0, 0, 1), (1, 1, 0), (2, 1, 1), (3, 1, 1), (2, 0, 0), (3, 2, 0))
+_BIT_SOURCE = ((0, 1, 1), (1, 1, 1), (0, 0, 1), (1, 1, 0),
+               (2, 1, 1), (3, 1, 1), (2, 0, 0), (3, 2, 0))
 """For each bit of DIRS: (canonical edge, padded row offset, padded column offset)."""
 NEAREST_SEARCH = 1
 """Tool cells around the robot's own searched for the node it stands at."""

@@ -40,7 +40,8 @@ def decompose(g: ToolGrid, lanes: list[list[int]], axis: int) -> list[list[int]]
             if nb is not None and g.bits[n] >> bit & 1:
                 right[k].add(nb)
                 left[nb].add(k)
-    nxt = {k: next(iter(r)) for k, r in enumerate(right) if len(r) == 1 and len(left[next(iter(r))]) == 1}
+    nxt = {k: next(iter(r)) for k, r in enumerate(right)
+           if len(r) == 1 and len(left[next(iter(r))]) == 1}
     heads = set(range(len(lanes))) - set(nxt.values())
     cells = []
     for h in sorted(heads):
@@ -62,7 +63,8 @@ def sweep(lanes: list[list[int]], cell: list[int], variant: int) -> list[int]:
     return out
 
 
-def _tour_cost(order: list[int], start: np.ndarray, w: np.ndarray, inner: np.ndarray) -> tuple[float, list[int]]:
+def _tour_cost(order: list[int], start: np.ndarray, w: np.ndarray,
+               inner: np.ndarray) -> tuple[float, list[int]]:
     """Least cost of visiting cells in ``order`` and the corners achieving it (Viterbi)."""
     cost = start[order[0]] + inner[order[0]]
     back = []

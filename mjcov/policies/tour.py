@@ -181,8 +181,8 @@ class KnownMapPlanner(PlannerBase):
         """The true map, corrected by sensing: a box edge just short of a free cell centre
         is not in the map (it marks centres inside boxes) but its hit cell is sensed."""
         if view.true_occupancy is None:
-            raise ValueError(f"planner {self.name!r} is a known-map planner: MapView.true_occupancy "
-                             f"must be given")
+            raise ValueError(f"planner {self.name!r} is a known-map planner: "
+                             f"MapView.true_occupancy must be given")
         return view.true_occupancy | view.sensed_obstacles
 
     def _setup(self, view: MapView) -> None:
