@@ -137,7 +137,8 @@ than the matrix units save (measured crossover here: about 128 dims)."""
 
 
 def obs_dtype(cfg: TD3Config, device: torch.device | str, obs_dim: int) -> torch.dtype:
-    """The dtype of the observation-side matmuls that ``cfg.obs_matmul`` asks for here."""
+    """The dtype of the observation-side matmuls that ``cfg.obs_matmul`` asks for here, for
+    a first layer that takes ``obs_dim`` numbers."""
     if cfg.obs_matmul != "auto":
         return getattr(torch, cfg.obs_matmul)
     if obs_dim < BF16_MIN_OBS_DIM:
@@ -209,8 +210,11 @@ def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
                   device: torch.device | str = "cpu", layout: Layout | None = None) -> Networks:
     """Fresh online networks and targets that start as exact copies; ``layout`` (the
     observation's) is needed only for a map encoder."""
-    hidden, dtype = tuple(cfg.hidden_sizes), obs_dtype(cfg, device, obs_dim)
-    actor = build_actor(obs_dim, act_dim, cfg, layout, dtype).to(device)
+    hidden = tuple(cfg.hidden_sizes)
+    encoder = map_encoder(obs_dim, cfg, layout)  # made first, as build_actor does: same init
+    # the dtype is chosen for the width the first layer takes (a CNN's output, if any)
+    dtype = obs_dtype(cfg, device, obs_dim if encoder is None else encoder.out_dim)
+    actor = Actor(obs_dim, act_dim, hidden, cfg.actor_init_scale, dtype, encoder).to(device)
     critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics, dtype, cfg.critic_layer_norm,
                      map_encoder(obs_dim, cfg, layout)).to(device)
     actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)

@@ -139,3 +139,17 @@ def test_a_cnn_run_resumes_loads_for_evaluation_and_refuses_a_resume_without_it(
     assert resumed.run().step == 30
     with pytest.raises(checkpoint.CheckpointError, match="map_conv_channels=3 in the checkpoint"):
         Trainer(more, TD3Config(hidden_sizes=(8,), batch_size=8), env_cfg, log=lambda s: None)
+
+
+def test_auto_picks_the_matmul_dtype_for_the_width_after_the_cnn(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """With matrix units (AMX faked here), auto's bfloat16 depends on the first layer's
+    width: 300 raw numbers take bfloat16, a CNN that shrinks them to 140 keeps float32."""
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: True)
+    maps = (3, 3 + 2 * 2 * 8 * 8, (2, 2, 8, 8))  # 256 crop numbers, 300 in all
+    mlp = make_networks(300, 2, TD3Config(hidden_sizes=(8, 8)), layout={"maps": maps})
+    cnn = make_networks(300, 2, TD3Config(hidden_sizes=(8, 8), map_conv_channels=6),
+                        layout={"maps": maps})
+    assert cnn.actor.encoder.out_dim == 3 + 6 * 4 * 4 + 41 < 256
+    assert mlp.actor.obs_layer.dtype == mlp.critic.obs_layer.dtype == torch.bfloat16
+    assert cnn.actor.obs_layer.dtype == cnn.critic.obs_layer.dtype == torch.float32
