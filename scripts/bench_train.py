@@ -117,12 +117,12 @@ def _updates_per_s(cfg, obs_dim: int, act_dim: int, layout: dict | None, g) -> f
     updates, 40 timed)."""
     import torch
 
-    from mjcov.agent import Batch, make_networks, make_optimisers, obs_dtype, td3_update
+    from mjcov.agent import Batch, make_networks, make_optimisers, td3_update
 
     nets = make_networks(obs_dim, act_dim, cfg, layout=layout)
     opts = make_optimisers(nets, cfg)
     b = cfg.batch_size
-    obs = torch.rand(b, obs_dim, generator=g).to(obs_dtype(cfg, "cpu", obs_dim))
+    obs = torch.rand(b, obs_dim, generator=g).to(nets.critic.obs_layer.dtype)  # as Trainer
     batch = Batch(obs, torch.rand(b, act_dim, generator=g) * 2 - 1,
                   torch.randn(b, generator=g), obs.roll(1, 0), torch.zeros(b))
     for step in range(1, 6):
