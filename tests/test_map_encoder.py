@@ -153,3 +153,17 @@ def test_auto_picks_the_matmul_dtype_for_the_width_after_the_cnn(
     assert cnn.actor.encoder.out_dim == 3 + 6 * 4 * 4 + 41 < 256
     assert mlp.actor.obs_layer.dtype == mlp.critic.obs_layer.dtype == torch.bfloat16
     assert cnn.actor.obs_layer.dtype == cnn.critic.obs_layer.dtype == torch.float32
+
+
+def test_make_networks_draws_the_actor_as_build_actor_does() -> None:
+    """The actor (CNN first, then its layers) starts from the same weights either way, so
+    make_networks choosing the dtype from the CNN's width left every run's init as it was."""
+    from mjcov.agent import build_actor
+    cfg = TD3Config(hidden_sizes=(8, 8), map_conv_channels=4)
+    torch.manual_seed(3)
+    made = make_networks(OBS, 2, cfg, layout={"maps": MAPS}).actor.state_dict()
+    torch.manual_seed(3)
+    built = build_actor(OBS, 2, cfg, {"maps": MAPS}).state_dict()
+    assert made.keys() == built.keys()
+    for k in made:
+        assert torch.equal(made[k], built[k]), k
