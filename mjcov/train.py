@@ -131,7 +131,7 @@ class Trainer:
         self.elapsed, self._since = self._clock(), None
         if self.cfg.save_replay:
             self.log(f"saving the replay buffer ({len(self.replay)} transitions) beside {LATEST}")
-        latest = self._save(self.run_dir / LATEST, self.cfg.save_replay, names_replay=True)
+        latest = self._save_latest(with_replay=self.cfg.save_replay)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
         # a signal after the last step cut nothing short: the run is complete
         cut = stop.signal if self.step < self.cfg.total_steps else None
@@ -225,7 +225,7 @@ class Trainer:
         if self.best is None or rank(metrics) > rank(self.best):
             self.best = {"step": self.step, **metrics}
             self._save(self.run_dir / BEST)
-        self._save(self.run_dir / LATEST, self._replay_due(), names_replay=True)
+        self._save_latest(with_replay=self._replay_due())
         if self.cfg.keep_checkpoints:
             kept = self.run_dir / runlog.CHECKPOINTS_DIR
             kept.mkdir(exist_ok=True)
@@ -238,15 +238,18 @@ class Trainer:
         every = self.cfg.replay_every
         return self.cfg.save_replay and every > 0 and self.step - (self.replay_step or 0) >= every
 
-    def _save(self, path: Path, with_replay: bool = False, names_replay: bool = False) -> Path:
-        """Write a checkpoint that --resume continues from, with the run's clock as of now;
-        with_replay: save the replay buffer beside it first; names_replay (latest.pt): name
-        the replay file last saved beside it, so a resume goes on with that buffer."""
+    def _save_latest(self, with_replay: bool) -> Path:
+        """latest.pt, naming the replay file last saved beside it (this buffer, saved first,
+        when with_replay), so a resume goes on with that buffer."""
         if with_replay:
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
-            checkpoint.save_replay(path.parent / REPLAY_FILE, state)
+            checkpoint.save_replay(self.run_dir / REPLAY_FILE, state)
             self.replay_step = self.step
-        named = self.replay_step if names_replay else None
+        return self._save(self.run_dir / LATEST, self.replay_step)
+
+    def _save(self, path: Path, replay_step: int | None = None) -> Path:
+        """Write a checkpoint that --resume continues from, with the run's clock as of now,
+        naming the replay file saved beside it at ``replay_step`` (None: no buffer)."""
         return checkpoint.save(path, {
             "mjcov_version": mjcov.__version__, "env_id": self.cfg.env_id,
             "env_kwargs": self.env_kwargs, "obs_dim": self.obs_dim, "act_dim": self.act_dim,
@@ -257,8 +260,8 @@ class Trainer:
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
                          "elapsed": self._clock(), "schedule": list(self.schedule)},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
-            "best": self.best, "replay_file": None if named is None else REPLAY_FILE,
-            "replay_step": named, "history": self.history})
+            "best": self.best, "replay_file": None if replay_step is None else REPLAY_FILE,
+            "replay_step": replay_step, "history": self.history})
 
     def _restore(self, path: str) -> int:
         """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
