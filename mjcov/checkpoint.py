@@ -53,11 +53,26 @@ def save_replay(path: str | Path, state: dict[str, np.ndarray]) -> Path:
     return path
 
 
-def load_replay(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a replay .npz written by save_replay (no pickles allowed)."""
+def replay_name(step: int) -> str:
+    """The name of the replay file saved at ``step``. Named by step, so the file an older
+    latest.pt names is still there if the run dies before the next latest.pt is written."""
+    return f"replay-{step}.npz"
+
+
+def remove_replays_except(folder: str | Path, keep: str) -> None:
+    """Delete the replay files in ``folder`` (``replay-<step>.npz``, and the ``replay.npz``
+    of older runs) other than ``keep``, the one the folder's latest.pt now names."""
+    for f in [*Path(folder).glob("replay-*.npz"), Path(folder) / "replay.npz"]:
+        if f.name != keep:
+            f.unlink(missing_ok=True)
+
+
+def load_replay(path: str | Path, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """Read a replay .npz written by save_replay (no pickles allowed): all of it, or only
+    ``keys`` (those it has), without reading the rest."""
     try:
         with np.load(path, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
+            return {k: data[k] for k in data.files if keys is None or k in keys}
     except (OSError, ValueError, KeyError, EOFError) as e:
         raise CheckpointError(f"{path}: unreadable replay buffer file ({_first_line(e)})") from None
 
@@ -79,12 +94,12 @@ def restore_replay(ckpt: dict[str, Any], path: str | Path, replay: Any,
     file = Path(path).parent / ckpt["replay_file"]
     if not file.exists():
         return f"not restored ({file} is missing)" + EMPTY_REPLAY, None
-    state = load_replay(file)
-    saved_at, named = int(state.get("step", -1)), ckpt.get("replay_step")
+    saved_at = int(load_replay(file, keys=("step",)).get("step", -1))  # the step alone, first
+    named = ckpt.get("replay_step")
     expected = step if named is None else int(named)
     if saved_at != expected:
         return f"not restored ({file} is from step {saved_at}, not {expected})" + EMPTY_REPLAY, None
-    replay.load_state_dict(state)
+    replay.load_state_dict(load_replay(file))
     older = (f", saved {step - saved_at} steps before the checkpoint: the transitions since "
              "are lost" if saved_at < step else "")
     return f"restored ({len(replay)} transitions from {file}{older})", saved_at

@@ -35,9 +35,6 @@ from mjcov.trainutil import (ActionScaler, Evaluator, StopOnSignal, describe, la
                              progress_bar, rank, resolve_device, rng_states, seeded_rngs,
                              set_rng_states, thread_tuner)
 
-REPLAY_FILE = "replay.npz"
-"""The replay buffer, saved beside latest.pt at exit and every replay_every steps when
-save_replay is on."""
 TRAIN_SEEDS = (2**31, 2**63)
 """Training episodes reset with seeds drawn from [low, high)."""
 
@@ -81,7 +78,8 @@ class Trainer:
         self.step = self.updates = self.episodes = 0
         self.schedule = first_schedule(cfg.learning_starts)  # (origin, base) of the updates
         self.elapsed, self.best = 0.0, None  # elapsed: wall seconds of earlier run() calls
-        self.replay_step: int | None = None  # the step of the replay file beside latest.pt
+        self.replay_step: int | None = None  # the step and name of the replay file that
+        self.replay_file: str | None = None  # latest.pt names, beside it
         self._since: float | None = None  # perf_counter() at the start of the current one
         self.losses: dict[str, torch.Tensor] = {}
         self._open_run()
@@ -243,13 +241,19 @@ class Trainer:
         when with_replay), so a resume goes on with that buffer."""
         if with_replay:
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
-            checkpoint.save_replay(self.run_dir / REPLAY_FILE, state)
-            self.replay_step = self.step
-        return self._save(self.run_dir / LATEST, self.replay_step)
+            name = checkpoint.replay_name(self.step)
+            checkpoint.save_replay(self.run_dir / name, state)
+            self.replay_step, self.replay_file = self.step, name
+        latest = self._save(self.run_dir / LATEST, self.replay_step, self.replay_file)
+        if with_replay:  # only now is the file the last latest.pt named no longer needed
+            checkpoint.remove_replays_except(self.run_dir, checkpoint.replay_name(self.step))
+        return latest
 
-    def _save(self, path: Path, replay_step: int | None = None) -> Path:
+    def _save(self, path: Path, replay_step: int | None = None,
+              replay_file: str | None = None) -> Path:
         """Write a checkpoint that --resume continues from, with the run's clock as of now,
-        naming the replay file saved beside it at ``replay_step`` (None: no buffer)."""
+        naming the replay file ``replay_file`` saved beside it at ``replay_step`` (None: no
+        buffer)."""
         return checkpoint.save(path, {
             "mjcov_version": mjcov.__version__, "env_id": self.cfg.env_id,
             "env_kwargs": self.env_kwargs, "obs_dim": self.obs_dim, "act_dim": self.act_dim,
@@ -260,8 +264,8 @@ class Trainer:
             "counters": {"step": self.step, "updates": self.updates, "episodes": self.episodes,
                          "elapsed": self._clock(), "schedule": list(self.schedule)},
             "rng": rng_states(self.rng, self.seed_rng, self.device),
-            "best": self.best, "replay_file": None if replay_step is None else REPLAY_FILE,
-            "replay_step": replay_step, "history": self.history})
+            "best": self.best, "replay_file": replay_file, "replay_step": replay_step,
+            "history": self.history})
 
     def _restore(self, path: str) -> int:
         """Continue from a checkpoint: networks, optimisers, counters, RNGs, maybe replay."""
@@ -280,8 +284,8 @@ class Trainer:
         set_rng_states(ckpt["rng"], self.rng, self.seed_rng, self.device)
         replay, saved_at = checkpoint.restore_replay(ckpt, path, self.replay, self.step)
         self.log(f"resumed from {path} at step {self.step}; replay buffer {replay}")
-        if Path(path).parent.resolve() == self.run_dir.resolve():  # the file is beside ours
-            self.replay_step = saved_at
+        if Path(path).parent.resolve() == self.run_dir.resolve() and saved_at is not None:
+            self.replay_step, self.replay_file = saved_at, ckpt["replay_file"]  # beside ours
         ls = self.cfg.learning_starts
         missing = max(min(ls, self.replay.capacity) - len(self.replay), 0)
         self.schedule, restarted = resumed_schedule(ckpt, self.history[-1]["changed"], ls,

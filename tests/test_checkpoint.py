@@ -177,6 +177,24 @@ def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:
         checkpoint.load_replay(p)
 
 
+def test_load_replay_reads_only_the_keys_asked_for(tmp_path: Path) -> None:
+    p = checkpoint.save_replay(tmp_path / "r.npz", {"obs": np.ones((2, 2)), "step": np.array(4)})
+    assert checkpoint.load_replay(p, keys=("step", "absent")) == {"step": 4}
+    assert set(checkpoint.load_replay(p)) == {"obs", "step"}
+
+
+def test_remove_replays_except_keeps_the_named_file_and_the_rest_of_the_folder(
+        tmp_path: Path) -> None:
+    names = ["replay-100.npz", "replay-200.npz", "replay.npz", "latest.pt", "other.npz",
+             ".replay-300.npz.123.ab.tmp"]
+    for name in names:
+        (tmp_path / name).write_bytes(b"x")
+    checkpoint.remove_replays_except(tmp_path, keep="replay-200.npz")
+    assert sorted(f.name for f in tmp_path.iterdir()) == sorted(
+        [".replay-300.npz.123.ab.tmp", "latest.pt", "other.npz", "replay-200.npz"])
+    assert checkpoint.replay_name(200) == "replay-200.npz"
+
+
 def test_restore_replay_loads_only_the_file_the_checkpoint_names(tmp_path: Path) -> None:
     from mjcov.replay import ReplayBuffer
 

@@ -99,6 +99,33 @@ def test_a_run_killed_outright_resumes_with_its_last_saved_buffer(tmp_path: Path
     assert "not restored (none was saved" in said
 
 
+def test_a_kill_between_the_buffer_and_latest_pt_keeps_the_named_buffer(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The buffer is saved under its step before latest.pt names it, and the file the old
+    latest.pt names is removed only after: a kill in between resumes with that file."""
+    cfg = _small_run(tmp_path, 500, save_replay=True, replay_every=200)
+    trainer = Trainer(cfg, SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    save = trainer._save
+
+    def dies_writing_latest_at_400(path: Path, *args: object) -> Path:
+        if path.name == LATEST and trainer.step >= 400:
+            raise _Killed
+        return save(path, *args)  # type: ignore[arg-type]
+    monkeypatch.setattr(trainer, "_save", dies_writing_latest_at_400)
+    with pytest.raises(_Killed):
+        trainer.run()
+    assert sorted(f.name for f in tmp_path.glob("replay*")) == ["replay-200.npz",
+                                                                 "replay-400.npz"]
+    resumed = Trainer(_small_run(tmp_path, 600, resume=str(tmp_path / LATEST),
+                                 save_replay=True, replay_every=200),
+                      SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
+    assert resumed.step == 300 and len(resumed.replay) == 200
+    assert (resumed.replay_step, resumed.replay_file) == (200, "replay-200.npz")
+    resumed.run()  # its evaluations save the buffer anew and leave only the file named
+    assert [f.name for f in tmp_path.glob("replay*")] == ["replay-600.npz"]
+    assert checkpoint.load(tmp_path / LATEST)["replay_file"] == "replay-600.npz"
+
+
 def test_change_task_resumes_with_a_new_task_and_a_fresh_best(tmp_path: Path) -> None:
     def cfg(steps: int, **over: object) -> TrainConfig:
         return _small_run(tmp_path, steps, save_replay=True, **over)
