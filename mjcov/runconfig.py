@@ -85,7 +85,8 @@ class TrainConfig:
     default sizes), e.g. to pick one on validation maps with mjcov-eval afterwards."""
     save_replay: bool = True
     """Save the replay buffer beside latest.pt at exit (replay-<step>.npz, the one latest.pt
-    names; older ones are removed once it is saved), so --resume continues with it."""
+    names; the older ones go once latest.pt names the new one), so --resume continues with
+    it."""
     replay_every: int = 100_000
     """With save_replay, also save the replay buffer with latest.pt at the first evaluation
     this many env steps after its last save (about a second at 300k transitions of 387

@@ -127,8 +127,6 @@ class Trainer:
             self.env.close()
             self.evaluator.env.close()
         self.elapsed, self._since = self._clock(), None
-        if self.cfg.save_replay:
-            self.log(f"saving the replay buffer ({len(self.replay)} transitions) beside {LATEST}")
         latest = self._save_latest(with_replay=self.cfg.save_replay)
         runlog.plot_curves(self.metrics.rows, self.run_dir / runlog.CURVES_FILE, self._title())
         # a signal after the last step cut nothing short: the run is complete
@@ -238,15 +236,17 @@ class Trainer:
 
     def _save_latest(self, with_replay: bool) -> Path:
         """latest.pt, naming the replay file last saved beside it (this buffer, saved first,
-        when with_replay), so a resume goes on with that buffer."""
-        if with_replay:
+        when with_replay), so a resume goes on with that buffer; then the replay files it
+        no longer names go."""
+        if with_replay and self.replay_step != self.step:  # else saved at this step already
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
             name = checkpoint.replay_name(self.step)
+            self.log(f"saving the replay buffer ({len(self.replay)} transitions) as {name}")
             checkpoint.save_replay(self.run_dir / name, state)
             self.replay_step, self.replay_file = self.step, name
         latest = self._save(self.run_dir / LATEST, self.replay_step, self.replay_file)
-        if with_replay:  # only now is the file the last latest.pt named no longer needed
-            checkpoint.remove_replays_except(self.run_dir, checkpoint.replay_name(self.step))
+        if with_replay and self.replay_file:  # the file the last latest.pt named is not needed
+            checkpoint.remove_replays_except(self.run_dir, self.replay_file)
         return latest
 
     def _save(self, path: Path, replay_step: int | None = None,

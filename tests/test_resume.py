@@ -121,8 +121,13 @@ def test_a_kill_between_the_buffer_and_latest_pt_keeps_the_named_buffer(
                       SMALL, EnvConfig(), env_fn=PointGoal, log=lambda s: None)
     assert resumed.step == 300 and len(resumed.replay) == 200
     assert (resumed.replay_step, resumed.replay_file) == (200, "replay-200.npz")
+    lines: list[str] = []
+    resumed.log = lines.append
     resumed.run()  # its evaluations save the buffer anew and leave only the file named
     assert [f.name for f in tmp_path.glob("replay*")] == ["replay-600.npz"]
+    saves = [s for s in lines if s.startswith("saving the replay buffer")]
+    assert saves == ["saving the replay buffer (300 transitions) as replay-400.npz",
+                     "saving the replay buffer (500 transitions) as replay-600.npz"]  # once
     assert checkpoint.load(tmp_path / LATEST)["replay_file"] == "replay-600.npz"
 
 
