@@ -238,15 +238,16 @@ class Trainer:
         """latest.pt, naming the replay file last saved beside it (this buffer, saved first,
         when with_replay), so a resume goes on with that buffer; then the replay files it
         no longer names go."""
-        if with_replay and self.replay_step != self.step:  # else saved at this step already
+        saved = with_replay and self.replay_step != self.step  # else saved at this step
+        if saved:
             state = self.replay.state_dict() | {"step": np.array(self.step, np.int64)}
             name = checkpoint.replay_name(self.step)
             self.log(f"saving the replay buffer ({len(self.replay)} transitions) as {name}")
             checkpoint.save_replay(self.run_dir / name, state)
             self.replay_step, self.replay_file = self.step, name
         latest = self._save(self.run_dir / LATEST, self.replay_step, self.replay_file)
-        if with_replay and self.replay_file:  # the file the last latest.pt named is not needed
-            checkpoint.remove_replays_except(self.run_dir, self.replay_file)
+        if saved:  # only now is the file the last latest.pt named no longer needed
+            checkpoint.remove_replays_except(self.run_dir, checkpoint.replay_name(self.step))
         return latest
 
     def _save(self, path: Path, replay_step: int | None = None,
