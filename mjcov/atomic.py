@@ -31,6 +31,32 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], None]) -> 
     return path
 
 
+def stale_temporaries(folder: str | os.PathLike, pattern: str) -> list[Path]:
+    """The temporary files that atomic_write left in ``folder`` for targets matching
+    ``pattern`` (a glob) and whose writer is no longer running: a write killed (SIGKILL,
+    power loss) before its clean-up. Writes still going, by any live process, are not
+    among them; neither is anything on a system without POSIX process ids."""
+    if os.name != "posix":
+        return []
+    stale = []
+    for tmp in Path(folder).glob(f".{pattern}.*.*.tmp"):
+        pid = tmp.name.rsplit(".", 3)[1]
+        if pid.isdigit() and not _running(int(pid)):
+            stale.append(tmp)
+    return stale
+
+
+def _running(pid: int) -> bool:
+    """Whether a process with this id exists (it may be another user's)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     return atomic_write(path, lambda f: f.write(text.encode()))

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from mjcov.atomic import atomic_write
+from mjcov.atomic import atomic_write, stale_temporaries
 
 FORMAT = "mjcov-checkpoint"
 """The marker every mjcov checkpoint carries under the key "format"."""
@@ -61,8 +61,11 @@ def replay_name(step: int) -> str:
 
 def remove_replays_except(folder: str | Path, keep: str) -> None:
     """Delete the replay files in ``folder`` (``replay-<step>.npz``, and the ``replay.npz``
-    of older runs) other than ``keep``, the one the folder's latest.pt now names."""
-    for f in [*Path(folder).glob("replay-*.npz"), Path(folder) / "replay.npz"]:
+    of older runs) other than ``keep``, the one the folder's latest.pt now names, and the
+    partial ones that a run killed while saving its buffer left behind."""
+    folder = Path(folder)
+    partial = stale_temporaries(folder, "replay*.npz")
+    for f in [*folder.glob("replay-*.npz"), folder / "replay.npz", *partial]:
         if f.name != keep:
             f.unlink(missing_ok=True)
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import pickle
 import random
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -183,15 +185,20 @@ def test_load_replay_reads_only_the_keys_asked_for(tmp_path: Path) -> None:
     assert set(checkpoint.load_replay(p)) == {"obs", "step"}
 
 
-def test_remove_replays_except_keeps_the_named_file_and_the_rest_of_the_folder(
+def test_remove_replays_except_keeps_the_named_file_and_others_and_clears_dead_partials(
         tmp_path: Path) -> None:
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    live = os.getpid()  # a save still going: its writer runs
     names = ["replay-100.npz", "replay-200.npz", "replay.npz", "latest.pt", "other.npz",
-             ".replay-300.npz.123.ab.tmp"]
+             f".replay-300.npz.{gone}.ab.tmp", f".replay-400.npz.{live}.cd.tmp",
+             f".latest.pt.{gone}.ef.tmp"]
     for name in names:
         (tmp_path / name).write_bytes(b"x")
     checkpoint.remove_replays_except(tmp_path, keep="replay-200.npz")
     assert sorted(f.name for f in tmp_path.iterdir()) == sorted(
-        [".replay-300.npz.123.ab.tmp", "latest.pt", "other.npz", "replay-200.npz"])
+        [f".replay-400.npz.{live}.cd.tmp", f".latest.pt.{gone}.ef.tmp", "latest.pt",
+         "other.npz", "replay-200.npz"])
     assert checkpoint.replay_name(200) == "replay-200.npz"
 
 
