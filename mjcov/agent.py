@@ -200,23 +200,25 @@ def map_encoder(obs_dim: int, cfg: TD3Config, layout: Layout | None) -> MapEncod
 
 
 def build_actor(obs_dim: int, act_dim: int, cfg: TD3Config, layout: Layout | None = None,
-                dtype: torch.dtype = torch.float32) -> Actor:
-    """A fresh actor of cfg's shape (with its map encoder when asked for one)."""
-    return Actor(obs_dim, act_dim, tuple(cfg.hidden_sizes), cfg.actor_init_scale, dtype,
-                 map_encoder(obs_dim, cfg, layout))
+                dtype: torch.dtype = torch.float32,
+                encoder: MapEncoder | None = None) -> Actor:
+    """A fresh actor of cfg's shape, with its map encoder when cfg asks for one
+    (``encoder``, made already, or a new one)."""
+    if encoder is None:
+        encoder = map_encoder(obs_dim, cfg, layout)
+    return Actor(obs_dim, act_dim, tuple(cfg.hidden_sizes), cfg.actor_init_scale, dtype, encoder)
 
 
 def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
                   device: torch.device | str = "cpu", layout: Layout | None = None) -> Networks:
     """Fresh online networks and targets that start as exact copies; ``layout`` (the
     observation's) is needed only for a map encoder."""
-    hidden = tuple(cfg.hidden_sizes)
-    encoder = map_encoder(obs_dim, cfg, layout)  # made first, as build_actor does: same init
+    encoder = map_encoder(obs_dim, cfg, layout)  # made before the actor, as by build_actor
     # the dtype is chosen for the width the first layer takes (a CNN's output, if any)
     dtype = obs_dtype(cfg, device, obs_dim if encoder is None else encoder.out_dim)
-    actor = Actor(obs_dim, act_dim, hidden, cfg.actor_init_scale, dtype, encoder).to(device)
-    critic = Critics(obs_dim, act_dim, hidden, cfg.num_critics, dtype, cfg.critic_layer_norm,
-                     map_encoder(obs_dim, cfg, layout)).to(device)
+    actor = build_actor(obs_dim, act_dim, cfg, layout, dtype, encoder).to(device)
+    critic = Critics(obs_dim, act_dim, tuple(cfg.hidden_sizes), cfg.num_critics, dtype,
+                     cfg.critic_layer_norm, map_encoder(obs_dim, cfg, layout)).to(device)
     actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
     actor_target.requires_grad_(False)
     critic_target.requires_grad_(False)
