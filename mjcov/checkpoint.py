@@ -81,7 +81,7 @@ def load_replay(path: str | Path, keys: tuple[str, ...] | None = None) -> dict[s
 
 
 EMPTY_REPLAY = ("; learning goes on from an empty buffer, which can undo much of what was "
-                "learnt (docs/learning.md: from the shipped policy's checkpoint, 13.6 points "
+                "learnt (docs/learning-log.md: from the shipped policy's checkpoint, 13.6 points "
                 "lost in 100k steps); resume from the run's latest.pt to keep its buffer")
 """What a resume without its replay buffer adds to the log: a measured warning."""
 

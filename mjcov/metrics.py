@@ -35,5 +35,5 @@ def stopped_mask(path: list[tuple[float, float]], window: int = STOP_WINDOW,
 def stopped_steps(path: list[tuple[float, float]], window: int = STOP_WINDOW,
                   radius: float = STOP_RADIUS) -> int:
     """How many steps ``stopped_mask`` marks. A policy that gives up before the floor is
-    covered shows here (docs/learning.md, fourteenth session)."""
+    covered shows here (docs/learning-log.md, fourteenth session)."""
     return int(np.count_nonzero(stopped_mask(path, window, radius)))

@@ -1,5 +1,5 @@
 """The border a policy leaves: replay evaluation episodes with the border between covered
-and uncovered reachable floor measured at the end (docs/learning.md, twelfth session).
+and uncovered reachable floor measured at the end (docs/learning-log.md, twelfth session).
 
     python scripts/border_at_end.py td3:runs/td3-border-s2/checkpoints/step-700000.pt \
         td3:assets/checkpoints/td3_grid40.pt --seeds 1000-1019

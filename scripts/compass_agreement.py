@@ -1,5 +1,5 @@
 """Where the route compass and the straight compass point: both computed at every step of
-mjcov-eval's episodes of one policy (docs/learning.md, thirteenth session).
+mjcov-eval's episodes of one policy (docs/learning-log.md, thirteenth session).
 
     python scripts/compass_agreement.py td3:runs/td3-route-s2/checkpoints/step-700000.pt \
         --seeds 1000-1004

@@ -1,5 +1,5 @@
 """How a policy gets away from a box: short episodes that start beside a box or wall,
-facing it, as the recovery curriculum's do (docs/learning.md, twenty-third session).
+facing it, as the recovery curriculum's do (docs/learning-log.md, twenty-third session).
 
     python scripts/escape.py td3:assets/checkpoints/td3_grid40.pt --seeds 1000-1049
 

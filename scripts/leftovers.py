@@ -1,5 +1,5 @@
 """What floor a policy has left when it reaches a coverage level: along the boxes and
-walls, or in whole regions? (docs/learning.md, twenty-fourth session: handover starts.)
+walls, or in whole regions? (docs/learning-log.md, twenty-fourth session: handover starts.)
 
     python scripts/leftovers.py td3:assets/checkpoints/td3_grid40.pt boustrophedon \\
         --seeds 1000-1019 --level 0.8

@@ -1,6 +1,6 @@
 """A policy's actions with Gaussian noise added: does a deterministic policy stop because
 it stands in a fixed point (an unchanging observation gives the same action again), or
-because it has nowhere to go? (docs/learning.md, fourteenth session.)
+because it has nowhere to go? (docs/learning-log.md, fourteenth session.)
 
     python scripts/noisy_actions.py td3:assets/checkpoints/td3_grid40.pt --sigmas 0 0.1 0.3
 

@@ -1,6 +1,6 @@
 """Paired differences between policies evaluated on the same maps: by how much does one
 policy cover more than another, map by map, and is the difference more than noise?
-(docs/learning.md: the "paired" rows.)
+(docs/learning-log.md: the "paired" rows.)
 
     mjcov-eval --policy td3:runs/a/best.pt --policy td3:runs/b/best.pt --seeds 1000-1049 \\
         --out runs/ab

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md,
+# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning-log.md,
 # thirtieth session): seed 0 of the route-compass recipe with the clock in the observation
 # (--stall-clock 100) and a small CNN over the map crops (--map-conv-channels 16), 700k
 # steps in one go, its checkpoint at 600k:
@@ -39,7 +39,7 @@
 # A run's first N steps do not depend on STEPS: the 200k checkpoints of STEPS=500000 are
 # bit-identical to those of STEPS=200000 (checked).
 # The commands of the policies shipped before, and of the ablations, are in
-# docs/learning.md ("The commands behind the shipped policies and the ablations").
+# docs/learning-log.md ("The commands behind the shipped policies and the ablations").
 # Every run keeps its replay buffer beside latest.pt (at exit and every 100k steps,
 # --replay-every), so an interrupted run continues with
 # `mjcov-train --resume $OUT/latest.pt --total-steps $STEPS --no-progress`.

@@ -1,5 +1,5 @@
 """Where a policy stops: at each step it stands or turns on the spot, what floor was left
-to drive to, and whether its compass said so (docs/learning.md, fifteenth session).
+to drive to, and whether its compass said so (docs/learning-log.md, fifteenth session).
 
     python scripts/where_it_stops.py td3:assets/checkpoints/td3_grid40.pt --seeds 1000-1009
 
