@@ -42,7 +42,7 @@ class TrainConfig:
     different one there)."""
     out: str | None = field(default=None, metadata={"metavar": "DIR"})
     """Run folder; None: runs/<algo>-<timestamp> (on resume: the checkpoint's folder, from
-    its latest.pt only)."""
+    its latest.pt only). A folder that holds another run is refused, not written over."""
     env_id: str = mjcov.ENV_ID
     """Gymnasium id of the env; the environment options apply to MjCoverage-v0 only."""
     learning_starts: int = 25_000

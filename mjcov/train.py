@@ -97,8 +97,9 @@ class Trainer:
         """The run folder, the state a resume restores, the metrics log and config.json."""
         cfg = self.cfg
         self.history = [self._segment({})]  # where and with what each part of it trained
+        runlog.check_run_dir(self.run_dir, cfg.resume)  # before a resume reads anything
         resume_step = self._restore(cfg.resume) if cfg.resume else None
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        runlog.make_run_dir(self.run_dir)
         self.metrics = runlog.MetricsLog(self.run_dir, resume_step)
         runlog.write_config(self.run_dir, self._configs())
 

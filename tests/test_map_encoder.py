@@ -3,6 +3,7 @@ reading of the crops, the networks it goes into, and a policy file that carries 
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -138,7 +139,8 @@ def test_a_cnn_run_resumes_loads_for_evaluation_and_refuses_a_resume_without_it(
     assert moments and all(s["exp_avg"].abs().sum() > 0 for s in moments.values())
     assert resumed.run().step == 30
     with pytest.raises(checkpoint.CheckpointError, match="map_conv_channels=3 in the checkpoint"):
-        Trainer(more, TD3Config(hidden_sizes=(8,), batch_size=8), env_cfg, log=lambda s: None)
+        Trainer(dataclasses.replace(more, out=str(tmp_path / "third")),
+                TD3Config(hidden_sizes=(8,), batch_size=8), env_cfg, log=lambda s: None)
 
 
 def test_auto_picks_the_matmul_dtype_for_the_width_after_the_cnn(

@@ -13,7 +13,7 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 
-from mjcov import checkpoint
+from mjcov import checkpoint, runlog
 from mjcov.config import EnvConfig
 from mjcov.machine import describe_machine
 from mjcov.train import BEST, LATEST
@@ -91,6 +91,31 @@ def test_cli_bad_checkpoints_are_one_line_errors(tmp_path: Path, kind: str) -> N
 def test_cli_bad_settings_are_one_line_errors(tmp_path: Path, args: list[str],
                                               fragment: str) -> None:
     assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", tmp_path, *args), fragment)
+
+
+def test_cli_refuses_an_out_folder_that_holds_another_run_and_touches_nothing(
+        tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    files = {LATEST: b"the run's checkpoint", "metrics.csv": b"step\n100\n",
+             "replay-100.npz": b"its buffer"}
+    for name, data in files.items():
+        (run / name).write_bytes(data)
+    r = cli(*PENDULUM, "--total-steps", "10", "--out", run)
+    assert_one_line_error(r, f"--out {run} already holds a run (latest.pt, metrics.csv)",
+                          f"--resume {run / LATEST}")
+    assert {f.name: f.read_bytes() for f in run.iterdir()} == files
+    runlog.check_run_dir(run, str(run / LATEST))  # continuing its own latest.pt: allowed
+    for other in (run / "checkpoints" / "step-100.pt", tmp_path / "elsewhere" / LATEST):
+        with pytest.raises(ValueError, match="already holds a run"):
+            runlog.check_run_dir(run, str(other))  # would write over its newer files
+    text = tmp_path / "notes.txt"
+    text.write_text("not a folder")
+    assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", text),
+                          f"--out {text}: this is a file, not a folder")
+    assert text.read_text() == "not a folder"
+    assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", text / "run"),
+                          f"--out {text / 'run'}: cannot create the run folder")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
