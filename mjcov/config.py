@@ -14,6 +14,9 @@ from typing import Any
 
 from mjcov.names import TIMESTEP
 
+MAX_OBSTACLES = 5000
+"""The most boxes a world may hold, given or from the density (placement is quadratic)."""
+
 
 def check_range(name: str, value: Any, lo: float, hi: float, integer: bool = False) -> None:
     """Raise ValueError unless ``lo <= value <= hi`` (and an int when ``integer``)."""
@@ -48,11 +51,16 @@ class WorldConfig:
         check_range("grid_size", self.grid_size, 8, 500, integer=True)
         check_range("cell_size", self.cell_size, 0.02, 1.0)
         if self.num_obstacles is not None:
-            check_range("num_obstacles", self.num_obstacles, 0, 5000, integer=True)
+            check_range("num_obstacles", self.num_obstacles, 0, MAX_OBSTACLES, integer=True)
         check_range("obstacle_density", self.obstacle_density, 0.0, 5.0)
         check_range("obstacle_size_min", self.obstacle_size_min, 0.05, 5.0)
         check_range("obstacle_size_max", self.obstacle_size_max, self.obstacle_size_min, 5.0)
         check_range("clearance_margin", self.clearance_margin, 0.0, 1.0)
+        if self.num_obstacles is None and self.obstacle_count > MAX_OBSTACLES:
+            raise ValueError(f"obstacle_density={self.obstacle_density} asks for "
+                             f"{self.obstacle_count} boxes in a {self.arena_side:g} m arena "
+                             f"(grid_size x cell_size); at most {MAX_OBSTACLES}: lower the "
+                             "density or the arena, or give num_obstacles")
 
     @property
     def arena_side(self) -> float:

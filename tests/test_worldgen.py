@@ -107,3 +107,13 @@ def test_impossible_obstacle_count_is_a_clear_error():
 def test_arena_too_small_for_a_box_is_a_clear_error():
     with pytest.raises(ValueError, match="grid_size=8"):
         generate(WorldConfig(grid_size=8, num_obstacles=1), R, 0)
+
+
+def test_a_density_that_asks_for_too_many_boxes_is_refused_at_once():
+    """grid 500 at 1 m cells is a 500 m arena: the default density asks 62,500 boxes,
+    whose placement (quadratic) would run for many minutes before failing."""
+    with pytest.raises(ValueError, match=r"obstacle_density=0.25 asks for 62500 boxes in a "
+                                         r"500 m arena .* at most 5000"):
+        WorldConfig(grid_size=500, cell_size=1.0)
+    assert WorldConfig(grid_size=500, cell_size=0.1).obstacle_count == 625  # the default
+    assert WorldConfig(grid_size=500, cell_size=1.0, num_obstacles=10).obstacle_count == 10
