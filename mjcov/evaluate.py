@@ -23,8 +23,10 @@ from mjcov.records import episode_key, exclusive, load_records, network_path, wr
 EPISODE_FIELDS = ("policy", "spec", "seed", "grid_size", "known_map", "coverage", "path_length_m",
                   "planning_time_s", "steps", "overlap", "collisions", "t90_steps",
                   "t99_steps", "lower_bound_m", "length_ratio", "stopped_steps", "terminated",
-                  "machine", "libraries")
+                  "max_steps", "machine", "libraries")
 """Keys of every episode record."""
+MAX_SEEDS = 100_000
+"""The most maps one evaluation takes (a range is checked before it is built)."""
 CURVE_POINTS = 60
 """Points kept of each episode's coverage-against-path-length curve."""
 
@@ -74,10 +76,17 @@ def parse_seeds(text: str) -> list[int]:
     try:
         if "-" in text.strip("-"):
             a, b = (int(x) for x in text.split("-"))
+            if not 0 <= a <= b < 2**31:
+                raise ValueError(f"seeds={text!r}: a range 'A-B' needs 0 <= A <= B < 2**31 "
+                                 "(held out)")
+            if b - a >= MAX_SEEDS:
+                raise ValueError(f"seeds={text!r}: {b - a + 1} seeds; at most {MAX_SEEDS}")
             seeds = list(range(a, b + 1))
         else:
             seeds = [int(x) for x in text.split(",")]
-    except ValueError:
+    except ValueError as e:
+        if str(e).startswith("seeds="):
+            raise
         raise ValueError(f"seeds={text!r}: expected a range 'A-B' or a list '1,2,3'") from None
     if not seeds or min(seeds) < 0 or max(seeds) >= 2**31:
         raise ValueError(f"seeds={text!r}: need at least one seed in [0, 2**31) (held out)")
@@ -129,7 +138,7 @@ def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = No
             "t99_steps": first_step(steps_cov, 0.99), "lower_bound_m": lower,
             "length_ratio": info["path_length"] / lower if lower > 0 else math.nan,
             "stopped_steps": stopped_steps(path),
-            "terminated": ep.terminated, "machine": describe_machine(),
+            "terminated": ep.terminated, "max_steps": max_steps, "machine": describe_machine(),
             "libraries": describe_libraries(),
             "curve": [[s, round(c, 5), round(p, 4)] for s, c, p in keep]}
 
@@ -197,6 +206,7 @@ def run_all(cfg: EvalConfig, progress=None, save: Path | None = None) -> list[di
 def _run_missing(cfg: EvalConfig, progress, save: Path | None) -> list[dict[str, Any]]:
     first = parse_seeds(cfg.seeds)[0]
     records = [] if (save is None or cfg.rerun) else load_records(save)
+    _check_caps(records, cfg.max_steps, save)
     done = {episode_key(r) for r in records}
     jobs = [(p, g, s, cfg.max_steps, s == first) for p, g, s in cfg.episodes()
             if (p, g, s) not in done]
@@ -208,6 +218,17 @@ def _run_missing(cfg: EvalConfig, progress, save: Path | None) -> list[dict[str,
             write_json(records, save)
         progress and progress.update(1)
     return sorted(records, key=lambda r: (r["policy"], r["grid_size"], r["seed"]))
+
+
+def _check_caps(records: list[dict[str, Any]], max_steps: int | None,
+                save: Path | None) -> None:
+    """Refuse to add episodes to a file whose episodes ran under another step cap: a table
+    would mix the two, and an episode kept from it would stand for this run's."""
+    other = {r.get("max_steps") for r in records} - {max_steps}  # older records: uncapped
+    if other:
+        caps = ", ".join(sorted(map(str, other)))
+        raise ValueError(f"{save}: holds episodes run with max_steps={caps} (this run: "
+                         f"max_steps={max_steps}); pass --rerun or choose another --out")
 
 
 def _results(cfg: EvalConfig, jobs: list):

@@ -44,12 +44,16 @@ def load_records(path: Path) -> list[dict[str, Any]]:
     try:
         records = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not a results file ({exc}); move it away or pass "
-                         f"--rerun") from None
-    if not isinstance(records, list):
-        raise ValueError(f"{path}: expected a list of episode records; move it away or "
-                         f"pass --rerun")
+        raise ValueError(f"{path}: not a results file ({exc}); {NOT_RESULTS}") from None
+    if not isinstance(records, list) or not all(
+            isinstance(r, dict) and {"policy", "grid_size", "seed"} <= r.keys() for r in records):
+        raise ValueError(f"{path}: expected a list of episode records (each with policy, "
+                         f"grid_size and seed); {NOT_RESULTS}")
     return records
+
+
+NOT_RESULTS = "move it away (mjcov-eval: or pass --rerun to start the file afresh)"
+"""What to do about a results.json that is not one."""
 
 
 @contextlib.contextmanager

@@ -18,9 +18,13 @@ from mjcov.report import (mean_ci, mean_coverage_curve, plot_coverage, results_m
 def test_parse_seeds():
     assert parse_seeds("1000-1003") == [1000, 1001, 1002, 1003]
     assert parse_seeds("5,7") == [5, 7]
-    for bad in ("x-3", "", "3-1", str(2**31)):
+    for bad in ("x-3", "", "3-1", str(2**31), f"0-{2**31}"):
         with pytest.raises(ValueError, match="seeds"):
             parse_seeds(bad)
+    with pytest.raises(ValueError, match=r"seeds='0-2147483647': 2147483648 seeds; at most"):
+        parse_seeds("0-2147483647")  # refused before a list of 2**31 seeds is built
+    with pytest.raises(ValueError, match=r"needs 0 <= A <= B < 2\*\*31"):
+        parse_seeds("5-1")
 
 
 def test_mean_ci_hand_computed():
@@ -171,6 +175,23 @@ def test_resume_refuses_a_file_that_is_not_results(tmp_path):
     save.write_text("{not json")
     with pytest.raises(ValueError, match="not a results file"):
         run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=5, workers=1), save=save)
+    for wrong in ("[1, 2, 3]", '[{"coverage": 0.5}]'):
+        save.write_text(wrong)
+        with pytest.raises(ValueError, match="expected a list of episode records"):
+            run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=5, workers=1),
+                    save=save)
+
+
+def test_resume_refuses_episodes_of_another_step_cap(tmp_path):
+    save = tmp_path / "results.json"
+    run_all(EvalConfig(policy=("random",), seeds="1000", max_steps=5, workers=1), save=save)
+    assert json.loads(save.read_text())[0]["max_steps"] == 5
+    with pytest.raises(ValueError, match=r"max_steps=5 \(this run: max_steps=8\); pass --rerun"):
+        run_all(EvalConfig(policy=("random",), seeds="1000-1001", max_steps=8, workers=1),
+                save=save)
+    again = run_all(EvalConfig(policy=("random",), seeds="1000-1001", max_steps=8, workers=1,
+                               rerun=True), save=save)
+    assert [r["steps"] for r in again] == [8, 8]
 
 
 def test_two_evaluations_cannot_write_one_folder(tmp_path):
