@@ -186,6 +186,14 @@ def test_cli_trains_on_mjcoverage_and_refuses_other_env_args(tmp_path: Path) -> 
                           "incompatible", "time_limit_factor=2.0 in the checkpoint, 3.0 here")
 
 
+def test_a_bad_value_of_an_optional_number_says_what_is_accepted() -> None:
+    r = cli("--stall-limit", "nan")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1] == ("mjcov-train: error: argument --stall-limit: "
+                                                 "invalid value 'nan': expected an integer or "
+                                                 "'none'")
+
+
 def test_an_empty_tuple_option_can_be_given_empty_and_counts_as_given() -> None:
     """--train-grid-sizes with no sizes: back to --grid-size only, and given explicitly, so
     a resume of a mixed-size run does not take the checkpoint's sizes; options that need

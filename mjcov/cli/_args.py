@@ -17,6 +17,7 @@ import signal
 import textwrap
 import types
 import typing
+from collections.abc import Callable
 from typing import Any
 
 EXIT_USAGE = 2
@@ -66,11 +67,29 @@ def _parser_kwargs(tp: Any, default: Any) -> dict[str, Any]:
     if origin is typing.Literal:
         return {"choices": list(args), "type": type(args[0])}
     if origin in (types.UnionType, typing.Union):  # "int | None": "none" means None
-        inner = next(a for a in args if a is not type(None))
-        return {"type": lambda s: None if s.lower() == "none" else inner(s)}
+        return {"type": _or_none(next(a for a in args if a is not type(None)))}
     if origin is tuple:  # an empty default may be given empty: "--train-grid-sizes"
         return {"type": args[0], "nargs": "*" if default == () else "+"}
     return {"type": tp}
+
+
+def _or_none(inner: type) -> Callable[[str], Any]:
+    """An argparse type for "X | None": "none" is None, else an X; a bad value's message
+    says what is accepted (argparse alone names the function: "invalid <lambda> value")."""
+    def parse(text: str) -> Any:
+        if text.lower() == "none":
+            return None
+        try:
+            return inner(text)
+        except ValueError:
+            kind = KINDS.get(inner, inner.__name__)
+            raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected {kind} or "
+                                             "'none'") from None
+    return parse
+
+
+KINDS = {int: "an integer", float: "a number", str: "a string"}
+"""How a bad value's message names the type it must have."""
 
 
 def _default(f: dataclasses.Field) -> Any:
