@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 import mjcov
+from mjcov.cli._args import int_in
 from mjcov.env import CoverageEnv
 from mjcov.machine import describe_machine
 from mjcov.vector import CoverageVectorEnv
@@ -116,14 +117,15 @@ def median_of(fn, reps: int, *args) -> dict[str, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--reps", type=int, default=5, help="repetitions per setting (median)")
-    p.add_argument("--steps", type=int, default=1000, help="env steps per repetition")
-    p.add_argument("--num-envs", type=int, default=8, help="worlds in the vector env")
+    p.add_argument("--reps", type=int_in(1, 1000), default=5,
+                   help="repetitions per setting (median)")
+    p.add_argument("--steps", type=int_in(1, 10**7), default=1000, help="env steps per repetition")
+    p.add_argument("--num-envs", type=int_in(1, 1024), default=8, help="worlds in the vector env")
     p.add_argument("--quick", action="store_true", help="3 reps of 200 steps")
-    p.add_argument("--vector-steps", type=int, default=4000,
+    p.add_argument("--vector-steps", type=int_in(1, 10**7), default=4000,
                    help="env steps of one env per repetition of the vector comparison (the "
                         "vector env steps twice as many, over its worlds)")
-    p.add_argument("--grids", type=int, nargs="+", default=[40, 100, 500],
+    p.add_argument("--grids", type=int_in(8, 500), nargs="+", default=[40, 100, 500],
                    help="grid sizes of the per-grid table")
     p.add_argument("--obstacles", nargs="+", choices=("equal", "default"),
                    default=["equal", "default"],

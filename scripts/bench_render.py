@@ -33,7 +33,9 @@ import numpy as np  # noqa: E402
 
 import mjcov  # noqa: E402
 from mjcov import names  # noqa: E402
+from mjcov.cli._args import int_in  # noqa: E402
 from mjcov.machine import describe_machine, usable_cpus  # noqa: E402
+from mjcov.render import MAX_SIDE, MIN_SIDE  # noqa: E402
 from mjcov.rollout import rollout  # noqa: E402
 from mjcov.video import RenderConfig, episode_frames, write_video  # noqa: E402
 
@@ -90,11 +92,14 @@ def raw_renderer(traj, width: int, height: int, fast: bool) -> None:
 
 def _args() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=1000, help="env steps of the episode")
-    p.add_argument("--reps", type=int, default=3, help="repetitions (medians are reported)")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--seed", type=int, default=0, help="world and policy seed")
+    p.add_argument("--steps", type=int_in(1, 10**6), default=1000, help="env steps of the episode")
+    p.add_argument("--reps", type=int_in(1, 1000), default=3,
+                   help="repetitions (medians are reported)")
+    p.add_argument("--width", type=int_in(MIN_SIDE, MAX_SIDE), default=640,
+                   help="frame width in pixels")
+    p.add_argument("--height", type=int_in(MIN_SIDE, MAX_SIDE), default=480,
+                   help="frame height in pixels")
+    p.add_argument("--seed", type=int_in(0, 2**31 - 1), default=0, help="world and policy seed")
     return p.parse_args()
 
 
@@ -124,6 +129,10 @@ def _report(args: argparse.Namespace, traj, times: dict[str, list[float]], t_rol
 
 def main() -> None:
     args = _args()
+    try:  # the video's own checks (even sides), before any work
+        rcfg = RenderConfig(policy="bounce", width=args.width, height=args.height)
+    except ValueError as e:
+        raise SystemExit(f"bench_render.py: error: {e}") from None
     env = gym.make(mjcov.ENV_ID)
     cfg = env.unwrapped.config
     policy = BouncePolicy(cfg.num_rangefinders, cfg.max_range, args.seed)
@@ -131,7 +140,6 @@ def main() -> None:
     traj = rollout(env, policy, seed=args.seed, max_steps=args.steps)
     t_roll = time.perf_counter() - t0
     env.close()
-    rcfg = RenderConfig(policy="bounce", width=args.width, height=args.height)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.mp4"
         cases = {

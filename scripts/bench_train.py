@@ -31,6 +31,7 @@ import sys
 import tempfile
 import time
 
+from mjcov.cli._args import int_in
 from mjcov.machine import describe_machine
 
 VARIANTS = ("mjcov", "mjcov-fp32", "sb3")
@@ -174,17 +175,26 @@ def worker(args: argparse.Namespace) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    p.add_argument("--env-id", default="MjCoverage-v0")
-    p.add_argument("--learning-starts", type=int, default=500, help="random steps, not timed")
-    p.add_argument("--steps", type=int, default=600, help="timed steps, one update each")
-    p.add_argument("--reps", type=int, default=3)
-    p.add_argument("--width", type=int, default=256)
-    p.add_argument("--batch-size", type=int, default=256)
-    p.add_argument("--threads", type=int, default=0,
+    p.add_argument("--env-id", default="MjCoverage-v0",
+                   help="Gymnasium id of the env both trainers step")
+    p.add_argument("--learning-starts", type=int_in(0, 10**7), default=500,
+                   help="random steps, not timed")
+    p.add_argument("--steps", type=int_in(1, 10**7), default=600,
+                   help="timed steps, one update each")
+    p.add_argument("--reps", type=int_in(1, 1000), default=3,
+                   help="repetitions of each variant (medians are reported)")
+    p.add_argument("--width", type=int_in(1, 65536), default=256,
+                   help="width of both hidden layers of the actor and critics")
+    p.add_argument("--batch-size", type=int_in(1, 65536), default=256,
+                   help="minibatch size of each update")
+    p.add_argument("--threads", type=int_in(0, 1024), default=0,
                    help="torch threads for both; 0: each's default (mjcov: auto-tuned)")
-    p.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"))
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    p.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda"),
+                   help="where the networks train (auto: cuda when available)")
+    p.add_argument("--seed", type=int_in(0, 2**31 - 1), default=0,
+                   help="seed of the env and the networks")
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS,
+                   help="trainers to time side by side (default: all)")
     p.add_argument("--updates-only", action="store_true",
                    help="measure raw updates/s per thread count and dtype instead")
     p.add_argument("--obs-dims", type=int, nargs="+", default=None,

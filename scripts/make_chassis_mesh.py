@@ -9,6 +9,9 @@ shows a robot vacuum rather than a plain cylinder.
 
 from __future__ import annotations
 
+import argparse
+from pathlib import Path
+
 import numpy as np
 import trimesh
 
@@ -32,13 +35,18 @@ def shell_profile() -> np.ndarray:
 
 
 def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", type=Path, default=CHASSIS_MESH,
+                   help="STL file to write (default: the robot's asset, %(default)s)")
+    out = p.parse_args().out
     mesh = trimesh.creation.revolve(shell_profile(), sections=64)
     mesh.apply_translation([0.0, 0.0, -HEIGHT / 2])
     if not mesh.is_watertight:
         raise SystemExit("chassis shell is not watertight")
-    CHASSIS_MESH.parent.mkdir(parents=True, exist_ok=True)
-    mesh.export(CHASSIS_MESH)
-    print(f"wrote {CHASSIS_MESH} ({len(mesh.faces)} faces, volume {mesh.volume:.5f} m^3)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    mesh.export(out)
+    print(f"wrote {out} ({len(mesh.faces)} faces, volume {mesh.volume:.5f} m^3)")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Render docs/img/world.png: a generated world after a short bounce-heuristic drive.
 
-    python scripts/make_env_figure.py [--seed 3] [--steps 800]
+    python scripts/make_env_figure.py [--seed 3] [--steps 800] [--out docs/img/world.png]
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import imageio.v3 as iio
 import numpy as np
 
 import mjcov
+from mjcov.cli._args import int_in
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "img" / "world.png"
 
@@ -28,9 +29,12 @@ def bounce(ranges: np.ndarray, max_range: float) -> np.ndarray:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--seed", type=int, default=3)
-    p.add_argument("--steps", type=int, default=800)
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seed", type=int_in(0, 2**31 - 1), default=3, help="world seed")
+    p.add_argument("--steps", type=int_in(0, 100_000), default=800,
+                   help="env steps the bounce heuristic drives before the picture")
+    p.add_argument("--out", type=Path, default=OUT, help="PNG to write (default: %(default)s)")
     a = p.parse_args()
     env = gym.make(mjcov.ENV_ID, render_mode="rgb_array", width=600, height=600,
                    grid_size=60, num_obstacles=8)
@@ -39,9 +43,9 @@ def main() -> None:
         _, _, te, tr, info = env.step(bounce(info["ranges"], 2.0))
         if te or tr:
             break
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    iio.imwrite(OUT, env.render())
-    print(f"wrote {OUT}: coverage {info['coverage']:.1%}, path {info['path_length']:.1f} m")
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    iio.imwrite(a.out, env.render())
+    print(f"wrote {a.out}: coverage {info['coverage']:.1%}, path {info['path_length']:.1f} m")
 
 
 if __name__ == "__main__":

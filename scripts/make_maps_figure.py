@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mjcov.cli._args import int_in  # noqa: E402
 from mjcov.coverage import map_channels  # noqa: E402
 from mjcov.env import CoverageEnv  # noqa: E402
 from mjcov.planned import PlannerPolicy  # noqa: E402
@@ -38,8 +39,10 @@ def drive(seed: int, steps: int) -> CoverageEnv:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seed", type=int, default=1000, help="map seed (held-out: 1000-1049)")
-    p.add_argument("--steps", type=int, default=1500, help="env steps BA* drives first")
+    p.add_argument("--seed", type=int_in(0, 2**31 - 1), default=1000,
+                   help="map seed (held-out: 1000-1049)")
+    p.add_argument("--steps", type=int_in(0, 100_000), default=1500,
+                   help="env steps BA* drives first")
     p.add_argument("--out", type=Path, default=OUT, help="PNG to write")
     a = p.parse_args()
     env = drive(a.seed, a.steps)

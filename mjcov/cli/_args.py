@@ -88,6 +88,21 @@ def _or_none(inner: type) -> Callable[[str], Any]:
     return parse
 
 
+def int_in(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type for a script's count: an integer in [lo, hi], or a message that
+    names the bad value and the range."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected an integer "
+                                             f"in [{lo}, {hi}]") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value} is out of range: accepted [{lo}, {hi}]")
+        return value
+    return parse
+
+
 KINDS = {int: "an integer", float: "a number", str: "a string"}
 """How a bad value's message names the type it must have."""
 
