@@ -8,6 +8,7 @@ goes to a separate ``.npz`` (read with ``allow_pickle=False``) that the checkpoi
 from __future__ import annotations
 
 import warnings
+import zipfile
 from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,10 @@ NETWORKS = ("actor", "critic", "actor_target", "critic_target")
 """The networks a trainer's checkpoint holds, by name."""
 OPTIMISERS = ("actor", "critic")
 """The optimisers a trainer's checkpoint holds, by the network they train."""
+
+
+ZIP_MAGIC, PICKLE_MAGIC = b"PK\x03\x04", b"\x80"
+"""How a torch.save file starts: a zip archive, or (legacy format) a pickle's protocol."""
 
 
 class CheckpointError(Exception):
@@ -73,10 +78,13 @@ def remove_replays_except(folder: str | Path, keep: str) -> None:
 def load_replay(path: str | Path, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
     """Read a replay .npz written by save_replay (no pickles allowed): all of it, or only
     ``keys`` (those it has), without reading the rest."""
+    if Path(path).is_file() and not zipfile.is_zipfile(path):  # np.load would try a pickle
+        raise CheckpointError(f"{path}: unreadable replay buffer file (not an .npz archive, "
+                              "or a truncated one)")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files if keys is None or k in keys}
-    except (OSError, ValueError, KeyError, EOFError) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
         raise CheckpointError(f"{path}: unreadable replay buffer file ({_first_line(e)})") from None
 
 
@@ -136,6 +144,12 @@ def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str
         raise CheckpointError(f"{path}: is a directory, not a checkpoint file")
     if path.stat().st_size == 0:
         raise CheckpointError(f"{path}: checkpoint file is empty (0 bytes)")
+    with path.open("rb") as f:
+        head = f.read(4)
+    if head != ZIP_MAGIC and head[:1] != PICKLE_MAGIC:
+        raise CheckpointError(f"{path}: corrupt or truncated checkpoint, or not one at all "
+                              f"(torch.save writes a zip archive; this file starts with "
+                              f"{head!r})")
     try:
         with warnings.catch_warnings():  # e.g. "Detected pickle protocol 4": the error says it
             warnings.simplefilter("ignore")

@@ -80,7 +80,9 @@ def bad_files(tmp_path: Path) -> dict[str, tuple[Path, str]]:
              "future": (tmp_path / "future.pt", "format version 99 is not supported"),
              "incomplete": (tmp_path / "incomplete.pt", "missing mjcov_version"),
              "code": (tmp_path / "evil.pt", "holds Python objects"),
-             "code, protocol 4": (tmp_path / "evil4.pt", "corrupt or truncated")}
+             "code, protocol 4": (tmp_path / "evil4.pt", "corrupt or truncated"),
+             "text": (tmp_path / "notes.pt", "this file starts with b'some'")}
+    files["text"][0].write_text("some notes, not a checkpoint")
     files["empty"][0].write_bytes(b"")
     files["garbage"][0].write_bytes(os.urandom(4096))
     files["truncated"][0].write_bytes(good[: len(good) // 2])
@@ -174,9 +176,11 @@ def test_replay_round_trip_and_corrupt_replay(tmp_path: Path) -> None:
     p = checkpoint.save_replay(tmp_path / "replay.npz", state)
     back = checkpoint.load_replay(p)
     np.testing.assert_array_equal(back["obs"], state["obs"])
-    p.write_bytes(b"not a zip")
-    with pytest.raises(CheckpointError, match="unreadable replay buffer"):
-        checkpoint.load_replay(p)
+    for bad in (b"not a zip", p.read_bytes()[:100]):  # text; a truncated archive
+        p.write_bytes(bad)
+        with pytest.raises(CheckpointError, match="unreadable replay buffer") as e:
+            checkpoint.load_replay(p)
+        assert "pickle" not in str(e.value)  # numpy's advice to load it unsafely
 
 
 def test_load_replay_reads_only_the_keys_asked_for(tmp_path: Path) -> None:
