@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,10 +24,23 @@ def check_range(name: str, value: Any, lo: float, hi: float, integer: bool = Fal
     """Raise ValueError unless ``lo <= value <= hi`` (and an int when ``integer``)."""
     kind = "an integer" if integer else "a number"
     ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if not ok_type and not isinstance(value, bool) and isinstance(value, numbers.Real):
+        raise ValueError(f"{name}={value!r} must be a Python {'int' if integer else 'float'} "
+                         f"in [{lo}, {hi}] (convert it with {'int' if integer else 'float'}())")
     if isinstance(value, bool) or not ok_type:
         raise ValueError(f"{name}={value!r} must be {kind} in [{lo}, {hi}]")
     if not (math.isfinite(value) and lo <= value <= hi):
         raise ValueError(f"{name}={value!r} is out of range: accepted [{lo}, {hi}]")
+
+
+def scales_tuple(value: Any) -> tuple[Any, ...]:
+    """map_scales as a tuple (numpy's integers as ints); a ValueError for a value that is
+    not a sequence."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        raise ValueError(f"map_scales={value!r} must be a sequence of powers of two >= 1, "
+                         "e.g. (1, 2, 4, 8)")
+    return tuple(int(v) if isinstance(v, numbers.Integral) and not isinstance(v, bool) else v
+                 for v in value)
 
 
 @dataclass(frozen=True)
@@ -210,7 +225,7 @@ class EnvConfig:
         check_range("map_size", self.map_size, 4, 64, integer=True)
         if self.map_size % 2:
             raise ValueError(f"map_size={self.map_size} must be even")
-        scales = tuple(self.map_scales)
+        scales = scales_tuple(self.map_scales)
         if not scales or any(not isinstance(s, int) or s < 1 or s & (s - 1) for s in scales):
             raise ValueError(f"map_scales={scales!r} must be powers of two >= 1")
         if list(scales) != sorted(set(scales)):
@@ -237,7 +252,7 @@ class EnvConfig:
         for key, value in kwargs.items():
             if key not in owners:
                 raise ValueError(f"unknown argument {key!r}; accepted: {', '.join(sorted(owners))}")
-            groups[owners[key]][key] = tuple(value) if key == "map_scales" else value
+            groups[owners[key]][key] = scales_tuple(value) if key == "map_scales" else value
         return cls(world=WorldConfig(**groups["world"]), reward=RewardConfig(**groups["reward"]),
                    **groups["env"])
 

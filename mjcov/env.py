@@ -137,6 +137,10 @@ class CoverageEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r}; accepted: None, 'rgb_array'")
         self.config = cfg = EnvConfig.from_kwargs(**kwargs)
+        if render_mode is not None:  # the size's error now, not at the first render()
+            from mjcov.render import check_size
+
+            check_size(width, height)
         self.render_mode, self.width, self.height = render_mode, width, height
         self.metadata = {**self.metadata, "render_fps": round(1.0 / cfg.control_period)}
         self.frame_skip = cfg.frame_skip
@@ -337,10 +341,14 @@ class CoverageEnv(gym.Env):
 
 def _check_action(action: Any) -> tuple[float, float]:
     """Finite actions are clipped to [-1, 1]; NaN or inf raises ValueError."""
-    if isinstance(action, np.ndarray) and action.shape == (2,):
+    if isinstance(action, np.ndarray) and action.shape == (2,) and action.dtype.kind == "f":
         left, right = action.tolist()  # the fast path: one call instead of three
     else:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        a = np.asarray(action)
+        if a.dtype.kind not in "biuf":  # text, objects, complex numbers
+            raise ValueError(f"action={action!r} must be two real numbers (left, right "
+                             "torque), each in [-1, 1]")
+        a = a.astype(np.float64)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,) (left, right torque); "
                              f"got {np.shape(action)}")

@@ -162,7 +162,10 @@ def test_grid_500_resets_and_steps():
     ({"alpha": float("nan")}, "alpha"), ({"beta": -1.0}, "beta"),
     ({"render_mode": "ansi"}, "render_mode"), ({"bogus": 1}, "bogus"),
     ({"open_map": 2}, "open_map"), ({"open_map": "false"}, "open_map"),
-    ({"compass": 1}, "compass"),
+    ({"compass": 1}, "compass"), ({"map_scales": 4}, "map_scales=4 must be a sequence"),
+    ({"grid_size": np.int64(40)}, r"must be a Python int .*convert it with int\(\)"),
+    ({"render_mode": "rgb_array", "width": "abc"}, "width='abc'"),
+    ({"render_mode": "rgb_array", "height": 8}, "height=8"),
 ])
 def test_bad_arguments_fail_at_make_time(kwargs, name):
     with warnings.catch_warnings(), pytest.raises(ValueError, match=name):
@@ -176,10 +179,21 @@ def test_bad_actions():
     for bad in ([float("nan"), 0.0], [0.0, float("inf")]):
         with pytest.raises(ValueError, match="finite"):
             env.step(bad)
-    with pytest.raises(ValueError, match="shape"):
-        env.step([0.0, 0.0, 0.0])
+    for bad in ([0.0, 0.0, 0.0], [[0.5, 0.5]], np.zeros((1, 2))):  # not flattened
+        with pytest.raises(ValueError, match="shape"):
+            env.step(bad)
+    for bad in ("ab", np.array(["a", "b"]), np.array([1 + 2j, 0.0])):
+        with pytest.raises(ValueError, match="must be two real numbers"):
+            env.step(bad)
     env.step([5.0, -5.0])  # clipped, not an error
     assert tuple(env.unwrapped.data.ctrl) == (1.0, -1.0)
+
+
+def test_map_scales_of_numpy_integers_are_ints() -> None:
+    from mjcov.config import EnvConfig
+
+    assert EnvConfig.from_kwargs(map_scales=np.array([1, 2, 4])).map_scales == (1, 2, 4)
+    assert type(EnvConfig.from_kwargs(map_scales=np.array([1, 2])).map_scales[0]) is int
 
 
 def test_physics_instability_is_flagged_and_reset_recovers():
