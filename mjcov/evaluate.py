@@ -64,6 +64,9 @@ class EvalConfig:
         for g in self.grid_size:
             check_range("grid_size", g, 8, 500, integer=True)
         parse_seeds(self.seeds)
+        if self.address is not None and self.backend != "ray":
+            raise ValueError(f"address={self.address!r} is a Ray cluster's: it needs "
+                             f"backend='ray' (got backend={self.backend!r})")
 
     def episodes(self) -> list[tuple[str, int, int]]:
         """Every (policy, grid_size, seed) to run."""
@@ -97,10 +100,16 @@ def make_policy(spec: str, seed: int):
     """(label, policy) for a spec: a planner or 'random' by name, or 'td3:PATH'/'ddpg:PATH'."""
     from mjcov.rollout import load_policy
 
+    from mjcov.rollout import PolicyError
+
     path = network_path(spec)
-    if path is not None:
-        return spec.partition(":")[0], load_policy(str(path), seed=seed)
-    return spec, load_policy(spec, seed=seed)
+    if path is None:
+        return spec, load_policy(spec, seed=seed)
+    label, policy = spec.partition(":")[0], load_policy(str(path), seed=seed)
+    if policy.algo != label:  # the label names the algorithm in every table
+        raise PolicyError(f"--policy {spec}: that checkpoint was trained by {policy.algo}; "
+                          f"give it as {policy.algo}:{path}")
+    return label, policy
 
 
 def run_episode(spec: str, grid_size: int, seed: int, max_steps: int | None = None,

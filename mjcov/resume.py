@@ -147,6 +147,11 @@ def resume_configs(cfg: Any, td3: Any, env_cfg: EnvConfig,
         raise ValueError(f"--seed {cfg.seed} would do nothing on resume: the run continues "
                          f"with the RNG states of seed {seed}; drop --seed, or start a new run")
 
+    step = saved["counters"]["step"]
+    if "total_steps" in explicit and cfg.total_steps <= step:
+        raise ValueError(f"--total-steps {cfg.total_steps} is not past the checkpoint's step "
+                         f"{step}: nothing to train; give --total-steps above {step}")
+
     def merged(current: Any, saved_fields: dict[str, Any], extra: dict[str, Any]) -> Any:
         names = {f.name for f in dataclasses.fields(current)}
         kwargs = {k: v for k, v in saved_fields.items() if k in names} | extra

@@ -68,6 +68,9 @@ def load_policy(name_or_path: str, seed: int = 0) -> Policy:
 
     if name_or_path in POLICIES:
         return POLICIES[name_or_path](seed)
+    if not name_or_path.strip():
+        raise PolicyError(f"empty policy name; accepted: {', '.join(sorted(POLICIES))} or a "
+                          "checkpoint path")
     path = Path(name_or_path)
     if path.suffix or len(path.parts) > 1 or path.exists():
         return load_checkpoint_policy(path)
@@ -102,6 +105,7 @@ class CheckpointPolicy:
                  path: Path) -> None:
         self.actor, self.env_kwargs, self.obs_layout = actor, env_kwargs, obs_layout
         self.path = path
+        self.algo = "td3"  # the algorithm that trained it (TD3Config.algo); load sets it
 
     @classmethod
     def load(cls, path: Path) -> "CheckpointPolicy":
@@ -132,7 +136,9 @@ class CheckpointPolicy:
         from mjcov.config import POLICY_ARGS
 
         carried = {k: v for k, v in dict(ckpt["env_kwargs"]).items() if k in POLICY_ARGS}
-        return cls(actor, carried, dict(ckpt["obs_layout"]), path)
+        policy = cls(actor, carried, dict(ckpt["obs_layout"]), path)
+        policy.algo = td3.algo
+        return policy
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         import torch

@@ -17,14 +17,14 @@ from mjcov.networks import Actor
 
 
 def write_policy(path: Path, env_kwargs: dict[str, Any],
-                 drive: tuple[float, float] = (0.9, 0.6)) -> Path:
+                 drive: tuple[float, float] = (0.9, 0.6), algo: str = "td3") -> Path:
     """A real mjcov checkpoint (the trainer's format) whose actor always outputs ``drive``.
     ``env_kwargs`` are stored as given: a setting left out reads as a checkpoint saved
     before that setting existed."""
     env = CoverageEnv(**env_kwargs)
     layout = {k: (a, b, list(s)) for k, (a, b, s) in env.obs_layout.items()}
     obs_dim = env.observation_space.shape[0]
-    td3 = TD3Config(hidden_sizes=(8,))
+    td3 = TD3Config(hidden_sizes=(8,), algo=algo)
     actor = Actor(obs_dim, 2, td3.hidden_sizes)
     with torch.no_grad():
         actor.head.weight.zero_()

@@ -18,6 +18,8 @@ from mjcov.report import (mean_ci, mean_coverage_curve, plot_coverage, results_m
 def test_parse_seeds():
     assert parse_seeds("1000-1003") == [1000, 1001, 1002, 1003]
     assert parse_seeds("5,7") == [5, 7]
+    with pytest.raises(ValueError, match="address='h:1' is a Ray cluster's: it needs backend"):
+        EvalConfig(address="h:1")  # the local backend would ignore it
     for bad in ("x-3", "", "3-1", str(2**31), f"0-{2**31}"):
         with pytest.raises(ValueError, match="seeds"):
             parse_seeds(bad)
@@ -273,3 +275,17 @@ def test_cli_help_states_each_default_once(module, capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "--seed" in text or "--policy" in text or "--checkpoint" in text
     assert ") (default:" not in text  # a formatter adding its own default to ours
+
+
+def test_a_policy_spec_must_name_the_algorithm_that_trained_it(tmp_path):
+    from mjcov.rollout import PolicyError
+    from policy_files import write_policy
+
+    td3, ddpg = (write_policy(tmp_path / f"{a}.pt", {"grid_size": 16}, algo=a)
+                 for a in ("td3", "ddpg"))
+    assert evaluate.make_policy(f"td3:{td3}", 0)[0] == "td3"
+    assert evaluate.make_policy(f"ddpg:{ddpg}", 0)[0] == "ddpg"
+    with pytest.raises(PolicyError, match=f"trained by td3; give it as td3:{td3}"):
+        evaluate.make_policy(f"ddpg:{td3}", 0)  # its table would say ddpg
+    with pytest.raises(PolicyError, match="empty policy name; accepted: "):
+        evaluate.make_policy("", 0)

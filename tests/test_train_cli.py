@@ -138,6 +138,8 @@ def test_cli_signal_saves_latest_and_resume_continues(tmp_path: Path, sig: signa
     assert r.returncode == 0, r.stderr
     assert f"at step {step}" in r.stdout and "replay buffer restored" in r.stdout
     assert checkpoint.load(tmp_path / LATEST)["counters"]["step"] == step + 100
+    assert_one_line_error(cli("--resume", tmp_path / LATEST, "--total-steps", step),
+                          f"--total-steps {step} is not past the checkpoint's step {step + 100}")
     kept = tmp_path / "checkpoints" / "step-1.pt"  # continuing it here would overwrite
     kept.parent.mkdir()
     kept.write_bytes((tmp_path / LATEST).read_bytes())
