@@ -19,6 +19,7 @@ from torch import nn
 from mjcov.config import check_range
 from mjcov.networks import Actor, Critics, MapEncoder
 from mjcov.observation import Layout
+from mjcov.replay import available_memory, format_bytes
 
 
 @dataclass(frozen=True)
@@ -209,10 +210,36 @@ def build_actor(obs_dim: int, act_dim: int, cfg: TD3Config, layout: Layout | Non
     return Actor(obs_dim, act_dim, tuple(cfg.hidden_sizes), cfg.actor_init_scale, dtype, encoder)
 
 
+def learner_bytes(obs_dim: int, act_dim: int, cfg: TD3Config) -> int:
+    """About the memory the learner takes in float32: five copies of the actor's and the
+    critics' weights (online, target, gradients, Adam's two moments), the map CNN not
+    counted (small beside the layers it feeds)."""
+    def weights(sizes: list[int]) -> int:
+        return sum((a + 1) * b for a, b in zip(sizes, sizes[1:]))
+
+    hidden = list(cfg.hidden_sizes)
+    actor = weights([obs_dim, *hidden, act_dim])
+    critics = cfg.num_critics * weights([obs_dim + act_dim, *hidden, 1])
+    return 4 * 5 * (actor + critics)
+
+
+def check_learner_fits(obs_dim: int, act_dim: int, cfg: TD3Config,
+                       limit: int | None = None) -> None:
+    """ValueError if the learner needs more than ``limit`` bytes (default: MemAvailable),
+    before torch tries to allocate it."""
+    limit = available_memory() if limit is None else limit
+    need = learner_bytes(obs_dim, act_dim, cfg)
+    if limit is not None and need > limit:
+        raise ValueError(f"hidden_sizes={tuple(cfg.hidden_sizes)} needs about "
+                         f"{format_bytes(need)} for the networks, their targets and Adam's "
+                         f"moments, more than the {format_bytes(limit)} of memory available")
+
+
 def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
                   device: torch.device | str = "cpu", layout: Layout | None = None) -> Networks:
     """Fresh online networks and targets that start as exact copies; ``layout`` (the
     observation's) is needed only for a map encoder."""
+    check_learner_fits(obs_dim, act_dim, cfg)
     encoder = map_encoder(obs_dim, cfg, layout)  # made before the actor, as by build_actor
     # the dtype is chosen for the width the first layer takes (a CNN's output, if any)
     dtype = obs_dtype(cfg, device, obs_dim if encoder is None else encoder.out_dim)

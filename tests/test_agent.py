@@ -257,3 +257,15 @@ def test_preact_margin_leaves_an_unsaturated_actor_alone() -> None:
     nets, opts = setup(cfg)
     td3_update(nets, opts, batch(), step=1, cfg=cfg)
     assert not all(torch.equal(a, b) for a, b in zip(results[0], nets.actor.parameters()))
+
+
+def test_a_learner_too_big_for_memory_is_refused_before_torch_allocates_it() -> None:
+    from mjcov.agent import check_learner_fits, learner_bytes
+
+    cfg = TD3Config(hidden_sizes=(4,))  # by hand: actor 3*4+5*2, each critic 5*4+5*1
+    assert learner_bytes(2, 2, cfg) == 4 * 5 * (22 + 2 * 25)
+    check_learner_fits(2, 2, cfg, limit=learner_bytes(2, 2, cfg))
+    big = TD3Config(hidden_sizes=(65536, 65536))
+    with pytest.raises(ValueError, match=r"hidden_sizes=\(65536, 65536\) needs about .* more "
+                                         r"than the 1.0 GiB of memory available"):
+        check_learner_fits(387, 2, big, limit=2**30)
