@@ -2,6 +2,7 @@
 
 The one mechanism every writer of checkpoints, results, configs and exports uses, so a
 reader never sees a torn file and an interrupted write leaves the old file in place.
+Output folders are made here too, with a one-line error when they cannot be.
 """
 
 from __future__ import annotations
@@ -60,3 +61,16 @@ def _running(pid: int) -> bool:
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     return atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def make_folder(path: str | os.PathLike, option: str = "--out") -> Path:
+    """Create an output folder (and its parents); a one-line ValueError naming ``option``
+    and the path when it cannot be (a file in its place, no permission, ...)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{option} {path}: this is a file, not a folder; give a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"{option} {path}: cannot create the folder ({e.strerror or e})") from None
+    return path

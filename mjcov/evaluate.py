@@ -269,7 +269,12 @@ def _run_ray(jobs: list, address: str | None):
         import ray
     except ImportError:
         raise ValueError("backend='ray' needs Ray: pip install 'mjcov[ray]'") from None
-    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    try:
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    except Exception as e:  # Ray raises many kinds; its message may not name the address
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise ValueError(f"cannot start or join a Ray cluster at address={address!r} "
+                         f"({first})") from None
     remote = ray.remote(_run)
     pending = [remote.remote(job) for job in jobs]
     while pending:

@@ -73,23 +73,13 @@ def check_run_dir(run_dir: Path, resume: str | None) -> None:
     """Refuse a run folder that would lose files: a file in its place, or a folder that
     holds a run, unless this run continues that folder's own latest.pt."""
     if run_dir.exists() and not run_dir.is_dir():
-        raise ValueError(f"--out {run_dir}: this is a file, not a folder; give a folder "
-                         "for the run")
+        raise ValueError(f"--out {run_dir}: this is a file, not a folder; give a folder")
     continues = resume is not None and Path(resume).resolve() == (run_dir / LATEST).resolve()
     held = [name for name in RUN_FILES if (run_dir / name).exists()]
     if held and not continues:
         raise ValueError(f"--out {run_dir} already holds a run ({', '.join(held)}) that this "
                          f"run would write over; continue it with --resume "
                          f"{run_dir / LATEST}, or give another --out (or remove the folder)")
-
-
-def make_run_dir(run_dir: Path) -> None:
-    """Create the run folder (and its parents): a one-line ValueError if it cannot be."""
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ValueError(f"--out {run_dir}: cannot create the run folder "
-                         f"({e.strerror or e})") from None
 
 
 def variant_of(run_dir: Path) -> str:

@@ -20,6 +20,7 @@ import torch
 
 import mjcov
 from mjcov import checkpoint, runlog
+from mjcov.atomic import make_folder
 from mjcov.agent import TD3Config, make_networks, make_optimisers, td3_update, to_batch
 from mjcov.config import TRAINING_ONLY_ARGS, EnvConfig
 from mjcov.gridmix import train_and_eval_envs
@@ -99,7 +100,7 @@ class Trainer:
         self.history = [self._segment({})]  # where and with what each part of it trained
         runlog.check_run_dir(self.run_dir, cfg.resume)  # before a resume reads anything
         resume_step = self._restore(cfg.resume) if cfg.resume else None
-        runlog.make_run_dir(self.run_dir)
+        make_folder(self.run_dir)
         self.metrics = runlog.MetricsLog(self.run_dir, resume_step)
         runlog.write_config(self.run_dir, self._configs())
 

@@ -289,3 +289,16 @@ def test_a_policy_spec_must_name_the_algorithm_that_trained_it(tmp_path):
         evaluate.make_policy(f"ddpg:{td3}", 0)  # its table would say ddpg
     with pytest.raises(PolicyError, match="empty policy name; accepted: "):
         evaluate.make_policy("", 0)
+
+
+def test_cli_out_that_is_a_file_or_cannot_be_made_is_a_one_line_error(tmp_path):
+    text = tmp_path / "notes.txt"
+    text.write_text("not a folder")
+    for out, reason in ((text, "this is a file, not a folder; give a folder"),
+                        (text / "sub", "cannot create the folder (Not a directory)")):
+        r = subprocess.run([sys.executable, "-m", "mjcov.cli.eval", "--seeds", "1",
+                            "--max-steps", "2", "--out", str(out), "--no-progress"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+        assert r.stderr.strip() == f"mjcov-eval: error: --out {out}: {reason}", r.stderr
+    assert text.read_text() == "not a folder"

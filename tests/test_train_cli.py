@@ -115,7 +115,7 @@ def test_cli_refuses_an_out_folder_that_holds_another_run_and_touches_nothing(
                           f"--out {text}: this is a file, not a folder")
     assert text.read_text() == "not a folder"
     assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", text / "run"),
-                          f"--out {text / 'run'}: cannot create the run folder")
+                          f"--out {text / 'run'}: cannot create the folder")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])

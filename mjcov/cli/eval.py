@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from mjcov.cli._args import EXIT_USAGE, add_config_args, build_config
 
@@ -29,6 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from tqdm import tqdm
 
+    from mjcov.atomic import make_folder
     from mjcov.evaluate import EvalConfig, run_all
     from mjcov.records import RESULTS_JSON
     from mjcov.report import write_report
@@ -38,8 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     args.grid_size = args.grid_size or list(EvalConfig.grid_size)
     try:
         cfg = build_config(EvalConfig, args)
-        out = Path(cfg.out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = make_folder(cfg.out)
         with tqdm(total=len(cfg.episodes()), desc="episodes", unit="ep",
                   disable=not cfg.progress) as bar:
             records = run_all(cfg, bar, save=out / RESULTS_JSON)
