@@ -24,7 +24,8 @@ def check_range(name: str, value: Any, lo: float, hi: float, integer: bool = Fal
     """Raise ValueError unless ``lo <= value <= hi`` (and an int when ``integer``)."""
     kind = "an integer" if integer else "a number"
     ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
-    if not ok_type and not isinstance(value, bool) and isinstance(value, numbers.Real):
+    convertible = isinstance(value, numbers.Integral if integer else numbers.Real)
+    if not ok_type and convertible and not isinstance(value, bool):  # numpy's, say
         raise ValueError(f"{name}={value!r} must be a Python {'int' if integer else 'float'} "
                          f"in [{lo}, {hi}] (convert it with {'int' if integer else 'float'}())")
     if isinstance(value, bool) or not ok_type:
