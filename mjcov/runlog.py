@@ -66,7 +66,7 @@ def resume_dir(checkpoint: str | Path) -> Path:
 
 
 RUN_FILES = (LATEST, BEST, METRICS_FILE, CONFIG_FILE)
-"""The files that mark a folder as holding a run (open_run_dir will not write over them)."""
+"""The files that mark a folder as holding a run (check_run_dir refuses to write over them)."""
 
 
 def check_run_dir(run_dir: Path, resume: str | None) -> None:

@@ -20,8 +20,8 @@ import torch
 
 import mjcov
 from mjcov import checkpoint, runlog
-from mjcov.atomic import make_folder
 from mjcov.agent import TD3Config, make_networks, make_optimisers, td3_update, to_batch
+from mjcov.atomic import make_folder
 from mjcov.config import TRAINING_ONLY_ARGS, EnvConfig
 from mjcov.gridmix import train_and_eval_envs
 from mjcov.handover import HandoverStart
