@@ -210,25 +210,26 @@ def build_actor(obs_dim: int, act_dim: int, cfg: TD3Config, layout: Layout | Non
     return Actor(obs_dim, act_dim, tuple(cfg.hidden_sizes), cfg.actor_init_scale, dtype, encoder)
 
 
-def learner_bytes(obs_dim: int, act_dim: int, cfg: TD3Config) -> int:
+def learner_bytes(in_dim: int, act_dim: int, cfg: TD3Config) -> int:
     """About the memory the learner takes in float32: five copies of the actor's and the
-    critics' weights (online, target, gradients, Adam's two moments), the map CNN not
-    counted (small beside the layers it feeds)."""
+    critics' weights (online, target, gradients, Adam's two moments). ``in_dim``: the width
+    the first layers take (the observation, or what a map CNN makes of it; the CNN itself
+    is small beside them and not counted)."""
     def weights(sizes: list[int]) -> int:
         return sum((a + 1) * b for a, b in zip(sizes, sizes[1:]))
 
     hidden = list(cfg.hidden_sizes)
-    actor = weights([obs_dim, *hidden, act_dim])
-    critics = cfg.num_critics * weights([obs_dim + act_dim, *hidden, 1])
+    actor = weights([in_dim, *hidden, act_dim])
+    critics = cfg.num_critics * weights([in_dim + act_dim, *hidden, 1])
     return 4 * 5 * (actor + critics)
 
 
-def check_learner_fits(obs_dim: int, act_dim: int, cfg: TD3Config,
+def check_learner_fits(in_dim: int, act_dim: int, cfg: TD3Config,
                        limit: int | None = None) -> None:
     """ValueError if the learner needs more than ``limit`` bytes (default: MemAvailable),
-    before torch tries to allocate it."""
+    before torch tries to allocate it (learner_bytes)."""
     limit = available_memory() if limit is None else limit
-    need = learner_bytes(obs_dim, act_dim, cfg)
+    need = learner_bytes(in_dim, act_dim, cfg)
     if limit is not None and need > limit:
         raise ValueError(f"hidden_sizes={tuple(cfg.hidden_sizes)} needs about "
                          f"{format_bytes(need)} for the networks, their targets and Adam's "
@@ -239,10 +240,10 @@ def make_networks(obs_dim: int, act_dim: int, cfg: TD3Config,
                   device: torch.device | str = "cpu", layout: Layout | None = None) -> Networks:
     """Fresh online networks and targets that start as exact copies; ``layout`` (the
     observation's) is needed only for a map encoder."""
-    check_learner_fits(obs_dim, act_dim, cfg)
     encoder = map_encoder(obs_dim, cfg, layout)  # made before the actor, as by build_actor
-    # the dtype is chosen for the width the first layer takes (a CNN's output, if any)
-    dtype = obs_dtype(cfg, device, obs_dim if encoder is None else encoder.out_dim)
+    width = obs_dim if encoder is None else encoder.out_dim  # what the first layer takes
+    check_learner_fits(width, act_dim, cfg)
+    dtype = obs_dtype(cfg, device, width)  # chosen for that width
     actor = build_actor(obs_dim, act_dim, cfg, layout, dtype, encoder).to(device)
     critic = Critics(obs_dim, act_dim, tuple(cfg.hidden_sizes), cfg.num_critics, dtype,
                      cfg.critic_layer_norm, map_encoder(obs_dim, cfg, layout)).to(device)

@@ -63,12 +63,18 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write(path, lambda f: f.write(text.encode()))
 
 
-def make_folder(path: str | os.PathLike, option: str = "--out") -> Path:
-    """Create an output folder (and its parents); a one-line ValueError naming ``option``
-    and the path when it cannot be (a file in its place, no permission, ...)."""
+def refuse_file(path: str | os.PathLike, option: str = "--out") -> Path:
+    """``path``, unless a file stands where a folder should be: a one-line ValueError."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{option} {path}: this is a file, not a folder; give a folder")
+    return path
+
+
+def make_folder(path: str | os.PathLike, option: str = "--out") -> Path:
+    """Create an output folder (and its parents); a one-line ValueError naming ``option``
+    and the path when it cannot be (a file in its place, no permission, ...)."""
+    path = refuse_file(path, option)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:

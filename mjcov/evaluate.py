@@ -76,21 +76,17 @@ class EvalConfig:
 
 def parse_seeds(text: str) -> list[int]:
     """'1000-1099' or '1,5,9' -> seeds; ValueError naming the bad text."""
+    is_range = "-" in text.strip("-")
     try:
-        if "-" in text.strip("-"):
-            a, b = (int(x) for x in text.split("-"))
-            if not 0 <= a <= b < 2**31:
-                raise ValueError(f"seeds={text!r}: a range 'A-B' needs 0 <= A <= B < 2**31 "
-                                 "(held out)")
-            if b - a >= MAX_SEEDS:
-                raise ValueError(f"seeds={text!r}: {b - a + 1} seeds; at most {MAX_SEEDS}")
-            seeds = list(range(a, b + 1))
-        else:
-            seeds = [int(x) for x in text.split(",")]
-    except ValueError as e:
-        if str(e).startswith("seeds="):
-            raise
+        numbers = [int(x) for x in text.split("-" if is_range else ",")]
+        a, b = numbers if is_range else (0, 0)
+    except ValueError:
         raise ValueError(f"seeds={text!r}: expected a range 'A-B' or a list '1,2,3'") from None
+    if is_range and not 0 <= a <= b < 2**31:
+        raise ValueError(f"seeds={text!r}: a range 'A-B' needs 0 <= A <= B < 2**31 (held out)")
+    if is_range and b - a >= MAX_SEEDS:
+        raise ValueError(f"seeds={text!r}: {b - a + 1} seeds; at most {MAX_SEEDS}")
+    seeds = list(range(a, b + 1)) if is_range else numbers
     if not seeds or min(seeds) < 0 or max(seeds) >= 2**31:
         raise ValueError(f"seeds={text!r}: need at least one seed in [0, 2**31) (held out)")
     return seeds
@@ -98,17 +94,19 @@ def parse_seeds(text: str) -> list[int]:
 
 def make_policy(spec: str, seed: int):
     """(label, policy) for a spec: a planner or 'random' by name, or 'td3:PATH'/'ddpg:PATH'."""
-    from mjcov.rollout import load_policy
-
-    from mjcov.rollout import PolicyError
+    from mjcov.rollout import PolicyError, load_policy
 
     path = network_path(spec)
     if path is None:
         return spec, load_policy(spec, seed=seed)
     label, policy = spec.partition(":")[0], load_policy(str(path), seed=seed)
-    if policy.algo != label:  # the label names the algorithm in every table
-        raise PolicyError(f"--policy {spec}: that checkpoint was trained by {policy.algo}; "
-                          f"give it as {policy.algo}:{path}")
+    algo = getattr(policy, "algo", None)  # None: a planner's name, not a checkpoint
+    if algo is None:
+        raise PolicyError(f"policy {spec!r}: {path} is not a checkpoint; accepted: td3:PATH, "
+                          "ddpg:PATH or a planner's name")
+    if algo != label:  # the label names the algorithm in every table
+        raise PolicyError(f"policy {spec!r}: that checkpoint was trained by {algo}; give it "
+                          f"as {algo}:{path}")
     return label, policy
 
 
@@ -232,8 +230,9 @@ def _run_missing(cfg: EvalConfig, progress, save: Path | None) -> list[dict[str,
 def _check_caps(records: list[dict[str, Any]], max_steps: int | None,
                 save: Path | None) -> None:
     """Refuse to add episodes to a file whose episodes ran under another step cap: a table
-    would mix the two, and an episode kept from it would stand for this run's."""
-    other = {r.get("max_steps") for r in records} - {max_steps}  # older records: uncapped
+    would mix the two, and an episode kept from it would stand for this run's. Records
+    from before the cap was recorded say nothing about it and are not checked."""
+    other = {r["max_steps"] for r in records if "max_steps" in r} - {max_steps}
     if other:
         caps = ", ".join(sorted(map(str, other)))
         raise ValueError(f"{save}: holds episodes run with max_steps={caps} (this run: "

@@ -102,10 +102,10 @@ class CheckpointPolicy:
     arguments of its training env (not its time limit, reward or obstacles: the task)."""
 
     def __init__(self, actor: Any, env_kwargs: dict[str, Any], obs_layout: dict,
-                 path: Path) -> None:
+                 path: Path, algo: str) -> None:
         self.actor, self.env_kwargs, self.obs_layout = actor, env_kwargs, obs_layout
         self.path = path
-        self.algo = "td3"  # the algorithm that trained it (TD3Config.algo); load sets it
+        self.algo = algo  # the algorithm that trained it (TD3Config.algo)
 
     @classmethod
     def load(cls, path: Path) -> "CheckpointPolicy":
@@ -136,9 +136,7 @@ class CheckpointPolicy:
         from mjcov.config import POLICY_ARGS
 
         carried = {k: v for k, v in dict(ckpt["env_kwargs"]).items() if k in POLICY_ARGS}
-        policy = cls(actor, carried, dict(ckpt["obs_layout"]), path)
-        policy.algo = td3.algo
-        return policy
+        return cls(actor, carried, dict(ckpt["obs_layout"]), path, td3.algo)
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         import torch

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from mjcov.atomic import atomic_write_text
+from mjcov.atomic import atomic_write_text, refuse_file
 
 CONFIG_FILE = "config.json"
 """The run's configurations, as JSON."""
@@ -65,21 +65,23 @@ def resume_dir(checkpoint: str | Path) -> Path:
     return path.parent
 
 
-RUN_FILES = (LATEST, BEST, METRICS_FILE, CONFIG_FILE)
-"""The files that mark a folder as holding a run (check_run_dir refuses to write over them)."""
+RUN_FILES = (LATEST, BEST, CHECKPOINTS_DIR)
+"""What a run leaves from its first evaluation on (check_run_dir will not write over it).
+A run stopped before then has only config.json and a metrics.csv without rows: the same
+command may start it afresh."""
 
 
 def check_run_dir(run_dir: Path, resume: str | None) -> None:
     """Refuse a run folder that would lose files: a file in its place, or a folder that
     holds a run, unless this run continues that folder's own latest.pt."""
-    if run_dir.exists() and not run_dir.is_dir():
-        raise ValueError(f"--out {run_dir}: this is a file, not a folder; give a folder")
+    refuse_file(run_dir)
     continues = resume is not None and Path(resume).resolve() == (run_dir / LATEST).resolve()
     held = [name for name in RUN_FILES if (run_dir / name).exists()]
     if held and not continues:
+        how = (f"continue it with --resume {run_dir / LATEST}, or give another --out"
+               if (run_dir / LATEST).exists() else "give another --out")
         raise ValueError(f"--out {run_dir} already holds a run ({', '.join(held)}) that this "
-                         f"run would write over; continue it with --resume "
-                         f"{run_dir / LATEST}, or give another --out (or remove the folder)")
+                         f"run would write over; {how} (or remove the folder)")
 
 
 def variant_of(run_dir: Path) -> str:

@@ -269,3 +269,26 @@ def test_a_learner_too_big_for_memory_is_refused_before_torch_allocates_it() -> 
     with pytest.raises(ValueError, match=r"hidden_sizes=\(65536, 65536\) needs about .* more "
                                          r"than the 1.0 GiB of memory available"):
         check_learner_fits(387, 2, big, limit=2**30)
+
+
+RECIPE_LAYOUT = {"ranges": (0, 16, (16,)), "motion": (16, 22, (6,)),
+                 "maps": (22, 382, (5, 2, 6, 6)), "compass": (382, 386, (4,)),
+                 "clock": (386, 387, (1,))}
+"""The shipped recipe's observation layout (387 numbers: MAPS=6, compass, clock)."""
+
+
+@pytest.mark.parametrize("channels, actor_sum, critic_sum, next_draw", [
+    (0, 4582.6144, 9195.1893, 0.9373682737), (16, 3906.8636, 7693.9153, 0.0473330617)])
+def test_fresh_networks_draw_what_published_runs_drew(channels: int, actor_sum: float,
+                                                      critic_sum: float,
+                                                      next_draw: float) -> None:
+    """Runs are reproduced bit for bit from their seed, so a refactor must not change
+    which random numbers the networks take: their weights' absolute sums and torch's next
+    draw after them, pinned at seed 0 (measured at 47feedc, equal to 638e0ff's)."""
+    torch.manual_seed(0)
+    nets = make_networks(387, 2, TD3Config(map_conv_channels=channels), "cpu", RECIPE_LAYOUT)
+    with torch.no_grad():
+        sums = [sum(float(p.double().abs().sum()) for p in net.parameters())
+                for net in (nets.actor, nets.critic)]
+    assert sums == pytest.approx([actor_sum, critic_sum], rel=1e-7)
+    assert float(torch.rand(1)) == pytest.approx(next_draw, rel=1e-7)

@@ -5,8 +5,6 @@ from __future__ import annotations
 import os
 import pickle
 import random
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -191,8 +189,7 @@ def test_load_replay_reads_only_the_keys_asked_for(tmp_path: Path) -> None:
 
 def test_remove_replays_except_keeps_the_named_file_and_others_and_clears_dead_partials(
         tmp_path: Path) -> None:
-    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True, check=True).stdout.strip()
+    gone = int(Path("/proc/sys/kernel/pid_max").read_text()) + 1  # no process has this id
     live = os.getpid()  # a save still going: its writer runs
     names = ["replay-100.npz", "replay-200.npz", "replay.npz", "latest.pt", "other.npz",
              f".replay-300.npz.{gone}.ab.tmp", f".replay-400.npz.{live}.cd.tmp",

@@ -194,6 +194,10 @@ def test_resume_refuses_episodes_of_another_step_cap(tmp_path):
     again = run_all(EvalConfig(policy=("random",), seeds="1000-1001", max_steps=8, workers=1,
                                rerun=True), save=save)
     assert [r["steps"] for r in again] == [8, 8]
+    older = [{k: v for k, v in r.items() if k != "max_steps"} for r in again]
+    save.write_text(json.dumps(older))  # from before the cap was recorded: not checked
+    assert len(run_all(EvalConfig(policy=("random",), seeds="1000-1002", max_steps=5,
+                                  workers=1), save=save)) == 3
 
 
 def test_two_evaluations_cannot_write_one_folder(tmp_path):
@@ -289,6 +293,8 @@ def test_a_policy_spec_must_name_the_algorithm_that_trained_it(tmp_path):
         evaluate.make_policy(f"ddpg:{td3}", 0)  # its table would say ddpg
     with pytest.raises(PolicyError, match="empty policy name; accepted: "):
         evaluate.make_policy("", 0)
+    with pytest.raises(PolicyError, match="random is not a checkpoint; accepted: td3:PATH"):
+        evaluate.make_policy("td3:random", 0)  # a planner's name, not a file
 
 
 def test_cli_out_that_is_a_file_or_cannot_be_made_is_a_one_line_error(tmp_path):

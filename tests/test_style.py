@@ -29,18 +29,23 @@ SCRIPTS_WITH_OPTIONS = sorted(p.name for p in (ROOT / "scripts").glob("*.py")
                               if not p.name.startswith("_"))
 """Every script a user runs: each has --help, and --help writes nothing."""
 SHIPPED = ("assets", "docs", "mjcov", "scripts")
-"""The folders whose files a script's --help must leave alone."""
+"""The folders (with the files at the top) that a script's --help must leave alone."""
 
 
 @pytest.mark.parametrize("script", SCRIPTS_WITH_OPTIONS)
 def test_every_script_has_help_and_help_changes_no_file(script: str) -> None:
-    before = {p: p.stat().st_mtime_ns for folder in SHIPPED for p in (ROOT / folder).rglob("*")
-              if p.is_file() and "__pycache__" not in p.parts}
+    def files() -> dict[Path, int]:
+        found = [p for folder in SHIPPED for p in (ROOT / folder).rglob("*")]
+        return {p: p.stat().st_mtime_ns for p in found + list(ROOT.glob("*"))
+                if p.is_file() and "__pycache__" not in p.parts}
+
+    before = files()
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / script), "--help"],
                        capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert r.returncode == 0 and r.stdout.startswith("usage:"), r.stdout + r.stderr
-    after = {p: p.stat().st_mtime_ns for p in before if p.exists()}
-    assert after == before, [str(p) for p in before if after.get(p) != before[p]]
+    after = files()
+    assert after == before, sorted(str(p) for p in before.keys() | after.keys()
+                                   if after.get(p) != before.get(p))
 
 
 def test_int_in_names_the_bad_value_and_the_range() -> None:

@@ -97,18 +97,27 @@ def test_cli_refuses_an_out_folder_that_holds_another_run_and_touches_nothing(
         tmp_path: Path) -> None:
     run = tmp_path / "run"
     run.mkdir()
-    files = {LATEST: b"the run's checkpoint", "metrics.csv": b"step\n100\n",
+    files = {LATEST: b"the run's checkpoint", BEST: b"its best", "metrics.csv": b"step\n100\n",
              "replay-100.npz": b"its buffer"}
     for name, data in files.items():
         (run / name).write_bytes(data)
     r = cli(*PENDULUM, "--total-steps", "10", "--out", run)
-    assert_one_line_error(r, f"--out {run} already holds a run (latest.pt, metrics.csv)",
+    assert_one_line_error(r, f"--out {run} already holds a run (latest.pt, best.pt)",
                           f"--resume {run / LATEST}")
     assert {f.name: f.read_bytes() for f in run.iterdir()} == files
     runlog.check_run_dir(run, str(run / LATEST))  # continuing its own latest.pt: allowed
     for other in (run / "checkpoints" / "step-100.pt", tmp_path / "elsewhere" / LATEST):
         with pytest.raises(ValueError, match="already holds a run"):
             runlog.check_run_dir(run, str(other))  # would write over its newer files
+    (run / LATEST).unlink()  # best.pt alone: nothing to resume, so no --resume advice
+    with pytest.raises(ValueError, match=r"\(best.pt\) that this run would write over; give "
+                                         r"another --out \(or remove the folder\)"):
+        runlog.check_run_dir(run, None)
+    stopped = tmp_path / "stopped"  # killed before its first evaluation: run it again
+    stopped.mkdir()
+    (stopped / "config.json").write_text("{}")
+    (stopped / "metrics.csv").write_text("step\n")
+    runlog.check_run_dir(stopped, None)
     text = tmp_path / "notes.txt"
     text.write_text("not a folder")
     assert_one_line_error(cli(*PENDULUM, "--total-steps", "10", "--out", text),

@@ -73,6 +73,10 @@ def _parser_kwargs(tp: Any, default: Any) -> dict[str, Any]:
     return {"type": tp}
 
 
+KINDS = {int: "an integer", float: "a number", str: "a string"}
+"""How a bad value's message names the type it must have."""
+
+
 def _or_none(inner: type) -> Callable[[str], Any]:
     """An argparse type for "X | None": "none" is None, else an X; a bad value's message
     says what is accepted (argparse alone names the function: "invalid <lambda> value")."""
@@ -102,9 +106,6 @@ def int_in(lo: int, hi: int) -> Callable[[str], int]:
         return value
     return parse
 
-
-KINDS = {int: "an integer", float: "a number", str: "a string"}
-"""How a bad value's message names the type it must have."""
 
 
 def _default(f: dataclasses.Field) -> Any:
