@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
-# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning-log.md,
-# thirtieth session): seed 0 of the route-compass recipe with the clock in the observation
-# (--stall-clock 100) and a small CNN over the map crops (--map-conv-channels 16), 700k
-# steps in one go, its checkpoint at 600k:
-#   OUT=runs/td3-cnn16-s0 SEED=0 MAPS=6 STEPS=700000 PICK=600000 EXPORT=1 \
+# Reproduce the shipped policy assets/checkpoints/td3_grid40.pt (see docs/learning.md, and
+# docs/learning-log.md, thirty-third session): seed 0 of the route-compass recipe with the
+# clock in the observation (--stall-clock 100) and a small CNN of 8 channels over the map
+# crops (--map-conv-channels 8), 700k steps in one go, its checkpoint at 600k:
+#   OUT=runs/td3-cnn8-s0 SEED=0 MAPS=6 STEPS=700000 PICK=600000 EXPORT=1 \
 #     scripts/train_reference.sh --compass --compass-route --stall-clock 100 \
-#     --map-conv-channels 16 --no-progress
-# The shipped run is that command at commit 300b432 with mujoco 4.1.0 and torch
-# 2.13.0+cpu, AMD EPYC, float32. Wall time on 2 shared vCPUs: 2 h 6 min to 700k (7553 s),
-# with another training run and evaluations beside it throughout (alone it would be
-# faster: about 170 steps/s against the 90-160 it made). Picked as the best of its 600k,
-# 650k and 700k checkpoints on the 20 validation maps (seeds 2000-2019): 88.8%, 86.6%,
-# 86.2%, against 83.9% for the policy it replaced; on the 50 test maps 89.1% against 85.4%.
+#     --map-conv-channels 8 --no-progress
+# The shipped run is that command at commit 638e0ff with mujoco 4.1.0 and torch
+# 2.13.0+cpu, AMD EPYC, float32 (given as OUT=runs/td3-cnn16w8-s0 with --map-conv-channels
+# 16 --map-conv-channels 8: the later flag wins, the same settings). Wall time on 2 shared
+# vCPUs: 1 h 24 min to 600k (5044 s), 1 h 45 min to 700k (6305 s), with another training
+# run, evaluations and test suites beside it throughout. Picked as the best of its 600k,
+# 650k and 700k checkpoints on the 20 validation maps (seeds 2000-2019): 90.8%, 90.1%,
+# 85.7%, against 88.8% for the policy it replaced; on the 50 test maps 90.6% against 89.1%.
 #
 # TD3 (Fujimoto's defaults, 256x256 MLPs) on MjCoverage-v0 at grid 40 with the shaped
 # reward (new floor per m², a time penalty, a per-contact-onset penalty; equation (1)'s
