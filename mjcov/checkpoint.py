@@ -39,6 +39,12 @@ ZIP_MAGIC, PICKLE_MAGIC = b"PK\x03\x04", b"\x80"
 """How a torch.save file starts: a zip archive, or (legacy format) a pickle's protocol."""
 
 
+def _head(path: str | Path) -> bytes:
+    """A file's first four bytes: which kind of file it is (ZIP_MAGIC, PICKLE_MAGIC)."""
+    with Path(path).open("rb") as f:
+        return f.read(4)
+
+
 class CheckpointError(Exception):
     """A checkpoint that is missing, unreadable, foreign or does not fit; one-line message."""
 
@@ -78,9 +84,9 @@ def remove_replays_except(folder: str | Path, keep: str) -> None:
 def load_replay(path: str | Path, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
     """Read a replay .npz written by save_replay (no pickles allowed): all of it, or only
     ``keys`` (those it has), without reading the rest."""
-    if Path(path).is_file() and not zipfile.is_zipfile(path):  # np.load would try a pickle
-        raise CheckpointError(f"{path}: unreadable replay buffer file (not an .npz archive, "
-                              "or a truncated one)")
+    if Path(path).is_file() and _head(path) != ZIP_MAGIC:  # np.load would try a pickle
+        raise CheckpointError(f"{path}: unreadable replay buffer file (not an .npz "
+                              "archive)")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files if keys is None or k in keys}
@@ -144,8 +150,7 @@ def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str
         raise CheckpointError(f"{path}: is a directory, not a checkpoint file")
     if path.stat().st_size == 0:
         raise CheckpointError(f"{path}: checkpoint file is empty (0 bytes)")
-    with path.open("rb") as f:
-        head = f.read(4)
+    head = _head(path)
     if head != ZIP_MAGIC and head[:1] != PICKLE_MAGIC:
         raise CheckpointError(f"{path}: corrupt or truncated checkpoint, or not one at all "
                               f"(torch.save writes a zip archive; this file starts with "

@@ -107,7 +107,6 @@ def int_in(lo: int, hi: int) -> Callable[[str], int]:
     return parse
 
 
-
 def _default(f: dataclasses.Field) -> Any:
     if f.default is not dataclasses.MISSING:
         return f.default
